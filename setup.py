@@ -13,7 +13,7 @@ package_name = "flutter_sim"
 
 class InstallAndPrecompile(install):
     """install, then compile the integrator's numba kernels into the installed package
-    (flutter_sim/precompile.py), so the first run after a colcon build needs no compile. Skipped
+    (flutter_sim/cli/precompile.py), so the first run after a colcon build needs no compile. Skipped
     inside a wheel build (the cache would point at the build tree)."""
 
     def run(self):
@@ -28,7 +28,7 @@ class InstallAndPrecompile(install):
         print(f"precompiling the numba kernels in {lib}")
         # from inside lib: "python -m" puts the working directory first on sys.path, and the
         # source tree (where setup.py runs) must not be the package that gets compiled
-        subprocess.run([sys.executable, "-m", "flutter_sim.precompile", fin], env=env, cwd=lib,
+        subprocess.run([sys.executable, "-m", "flutter_sim.cli.precompile", fin], env=env, cwd=lib,
                        check=False)
 
 

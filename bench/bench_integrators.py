@@ -220,10 +220,10 @@ def _warm_up(model):
 
 
 def _tangent_map_cost(model, long_s):
-    """Cost of the Lyapunov tangent map (flutter_sim.lyapunov.TangentMap: the exact trajectory
+    """Cost of the Lyapunov tangent map (flutter_sim.analysis.lyapunov.TangentMap: the exact trajectory
     plus e^{A_r t} on the tangent vectors between crossings and renormalisations) relative to
     plain exact integration of the same trajectory, for lambda_1 and for 6 exponents."""
-    from flutter_sim.lyapunov import TangentMap
+    from flutter_sim.analysis.lyapunov import TangentMap
 
     out = {}
     for name, u, g in CASES[1:]:

@@ -30,7 +30,7 @@ def main() -> int:
     args = parser.parse_args()
 
     from flutter_sim.config import load_fin_config
-    from flutter_sim.sweep import SweepSettings, regime_counts, regime_map, run_case
+    from flutter_sim.analysis.sweep import SweepSettings, regime_counts, regime_map, run_case
     from flutter_sim.system import build_aeroelastic_model
 
     model = build_aeroelastic_model(load_fin_config(), "fm")
@@ -51,7 +51,7 @@ def main() -> int:
     # 2 kHz, 200-sample blocks (10 Hz); its budget is the 100 ms between calls
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, simulate
-    from flutter_sim.regimes import RegimeMonitor
+    from flutter_sim.analysis.regimes import RegimeMonitor
 
     a0 = settings.alpha0_rad
     rec = simulate(model, FlightCondition(150.0), Freeplay(model.basis.k_alpha, a0), duration_s=2.0,

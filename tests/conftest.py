@@ -50,6 +50,6 @@ def fm_flutter_speed(fm_model):
     """State-space (time model) flutter speed U_f [m/s] of fm_model at sea level."""
     import numpy as np
 
-    from flutter_sim.flutter import state_space_flutter
+    from flutter_sim.analysis.flutter import state_space_flutter
 
     return state_space_flutter(fm_model, airspeeds=np.arange(100.0, 200.0, 2.0)).speed_m_s

@@ -1,6 +1,6 @@
 """The AGARD 445.6 weakened model 3 (config/agard445_6.yaml) against the experiment.
 
-Experimental values and their source: flutter_sim/agard445.py (Yates, NASA TM-100492 / AGARD
+Experimental values and their source: flutter_sim/analysis/agard445.py (Yates, NASA TM-100492 / AGARD
 R-765, weakened model 3 in air, as transcribed in SDPMflut). They are repeated here, so that
 the test states what it checks.
 """
@@ -10,12 +10,12 @@ import json
 import numpy as np
 import pytest
 
-from flutter_sim.agard445 import EXPERIMENT, MEASURED_FREQUENCIES_HZ
-from flutter_sim.agard445 import OMEGA_ALPHA_RAD_S as EXPERIMENT_OMEGA_ALPHA
+from flutter_sim.analysis.agard445 import EXPERIMENT, MEASURED_FREQUENCIES_HZ
+from flutter_sim.analysis.agard445 import OMEGA_ALPHA_RAD_S as EXPERIMENT_OMEGA_ALPHA
 from flutter_sim.aero.cache import config_key
 from flutter_sim.cli import main
 from flutter_sim.config import load_fin_config
-from flutter_sim.speed_index import frustum_volume
+from flutter_sim.analysis.speed_index import frustum_volume
 from flutter_sim.structure.fin import build_fin_model
 from flutter_sim.structure.modes import mode_shapes_at, modal_basis
 
@@ -192,7 +192,7 @@ def test_the_frequency_ratio_error_is_in_the_mode_shapes(cfg, points):
     (+11.9 / +15.0 %): the ratio's miss comes with the equivalent plate's mode shapes (its mass
     and stiffness distribution), not with its frequencies, its torsion stiffness or the solver.
     """
-    from flutter_sim.flutter import pk_flutter
+    from flutter_sim.analysis.flutter import pk_flutter
     from flutter_sim.system import build_aeroelastic_model
 
     measured_w = 2 * np.pi * np.array(MEASURED_FREQUENCIES_HZ)

@@ -115,7 +115,7 @@ def test_default_config_is_found_in_an_ament_prefix(tmp_path, monkeypatch):
     share.mkdir(parents=True)
     (share / "fin.yaml").write_text("planform: {}\n")
     # pretend the source tree is not there (an installed package)
-    monkeypatch.setattr(config_module, "__file__", str(tmp_path / "site" / "flutter_sim" / "config.py"))
+    monkeypatch.setattr(config_module, "__file__", str(tmp_path / "site" / "flutter_sim" / "config" / "__init__.py"))
     monkeypatch.setattr("sys.prefix", str(tmp_path / "elsewhere"))
     monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path))
     assert config_module.default_fin_config_path() == share / "fin.yaml"

@@ -1,10 +1,10 @@
 """The anti-aliasing filter and decimator of the node's published topics
-(flutter_sim/decimation.py), against the closed form of a sine through an FIR."""
+(flutter_sim/dynamics/decimation.py), against the closed form of a sine through an FIR."""
 
 import numpy as np
 import pytest
 
-from flutter_sim.decimation import Decimator, design_antialias
+from flutter_sim.dynamics.decimation import Decimator, design_antialias
 
 FS, M = 2000, 5          # the node's defaults: 2 kHz integration, 400 Hz published
 F_FM6 = 2745.346         # Table 1, FM sixth mode [Hz]: at 2 kHz it folds to 745 Hz

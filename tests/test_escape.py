@@ -1,4 +1,4 @@
-"""Fig. 10 from escapes (flutter_sim.escape): escape times over initial conditions, the
+"""Fig. 10 from escapes (flutter_sim.analysis.escape): escape times over initial conditions, the
 fraction that escaped, and the first / median / all escape speeds per gap ratio."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from flutter_sim.escape import EscapeMap, escape_map, escape_time, write_escape_csv, write_escape_json
+from flutter_sim.analysis.escape import EscapeMap, escape_map, escape_time, write_escape_csv, write_escape_json
 
 NAN = float("nan")
 

@@ -1,4 +1,4 @@
-"""Linear flutter solvers (flutter_sim.flutter) against published results.
+"""Linear flutter solvers (flutter_sim.analysis.flutter) against published results.
 
 Typical section (tests/typical_section.py): the Hodges & Pierce example (a = -1/5, e = -1/10,
 mu = 20, r^2 = 6/25, sigma = 2/5), for which Hodges & Pierce, "Introduction to Structural
@@ -23,7 +23,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import typical_section as ts  # noqa: E402
 
-from flutter_sim.flutter import (FlutterResult, linear_flutter, linear_stiffness,  # noqa: E402
+from flutter_sim.analysis.flutter import (FlutterResult, linear_flutter, linear_stiffness,  # noqa: E402
                                  pk_flutter, state_space_flutter, vg_flutter)
 
 K_TABLE = np.array([0.0, 0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7,

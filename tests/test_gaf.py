@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flutter_sim import config, flutter
+from flutter_sim import config
+from flutter_sim.analysis import flutter
 from flutter_sim.aero import cache, chain, dlm
 from flutter_sim.aero.gaf import (fe_aerodynamic_matrices, generalized_aerodynamic_forces,
                                   generalized_matrices)

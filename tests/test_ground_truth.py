@@ -1,4 +1,4 @@
-"""Ground truth at a condition (flutter_sim.flutter.ground_truth): the linear aeroelastic modes a
+"""Ground truth at a condition (flutter_sim.analysis.flutter.ground_truth): the linear aeroelastic modes a
 flutter monitor should find, checked against the simulated response and the paper.
 
 Log decrement: the excitation that isolates the flutter mode is an initial state along that
@@ -20,8 +20,8 @@ import pytest
 from flutter_sim.dynamics.nonlinearity import Linear
 from flutter_sim.dynamics.simulator import FlightCondition, Simulator
 from flutter_sim.dynamics.statespace import aeroelastic_state_space, linearized_matrix
-from flutter_sim.flutter import aeroelastic_modes, ground_truth, state_space_flutter
-from flutter_sim.regimes import _extrema
+from flutter_sim.analysis.flutter import aeroelastic_modes, ground_truth, state_space_flutter
+from flutter_sim.analysis.regimes import _extrema
 
 RHO = 1.225
 FS = 2000.0

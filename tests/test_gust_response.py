@@ -3,7 +3,7 @@
 Acceptance (issue 9):
 - 1-cosine gust, linear case (s = 0, 120 m/s): peak root pitch and peak tip accelerations of
   the simulation within 2 % of the FFT of the gust times the transfer function built from the
-  tabulated DLM Q(k), Q_hg(k) directly (flutter_sim/gust_response.py; not the Roger fits);
+  tabulated DLM Q(k), Q_hg(k) directly (flutter_sim/analysis/gust_response.py; not the Roger fits);
 - the gust state space stable from 20 m/s to 0.95 U_f;
 - turbulence: the root-pitch PSD follows |H(i omega)|^2 Phi_w(omega) within 10 % in octave
   bands from 20 to 400 Hz at 120 and 135 m/s. The noise is held over each 0.5 ms sample; its
@@ -19,8 +19,9 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
-from flutter_sim import config, flutter
-from flutter_sim import gust_response as gr
+from flutter_sim import config
+from flutter_sim.analysis import flutter
+from flutter_sim.analysis import gust_response as gr
 from flutter_sim.aero.gaf import generalized_matrices_with_gust
 from flutter_sim.dynamics.exact import ExactIntegrator
 from flutter_sim.dynamics.gust_input import GUST_NOISE

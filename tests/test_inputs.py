@@ -16,7 +16,7 @@ from flutter_sim.dynamics.excitation import (Doublet, Impulse, LinearChirp, LogC
 from flutter_sim.dynamics.nonlinearity import Freeplay, Linear
 from flutter_sim.dynamics.simulator import FlightCondition, Simulator
 from flutter_sim.dynamics.statespace import aeroelastic_state_space
-from flutter_sim.flutter import AeroInterpolant, state_space_flutter
+from flutter_sim.analysis.flutter import AeroInterpolant, state_space_flutter
 from flutter_sim.system import build_aeroelastic_model
 
 RATE_HZ = 2000.0

@@ -9,7 +9,7 @@ from flutter_sim.dynamics.exact import ExactIntegrator
 from flutter_sim.dynamics.nonlinearity import Bilinear, CubicHardening, Freeplay, Linear
 from flutter_sim.dynamics.reference import integrate_reference
 from flutter_sim.dynamics.statespace import aeroelastic_state_space, linearized_matrix
-from flutter_sim.regimes import classify_response
+from flutter_sim.analysis.regimes import classify_response
 from typical_section import TypicalSection, typical_section_model
 
 # a stiffer section (omega_alpha = 200 rad/s) so that 0.5 s holds several LCO cycles

@@ -1,4 +1,4 @@
-"""Lyapunov exponents from the exact tangent map (flutter_sim.lyapunov).
+"""Lyapunov exponents from the exact tangent map (flutter_sim.analysis.lyapunov).
 
 Outside references:
 * Lorenz (sigma 10, rho 28, beta 8/3): lambda = 0.9056, 0, -14.5723 (Sprott, *Chaos and
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from flutter_sim.dynamics.nonlinearity import HingeNonlinearity, Region
-from flutter_sim.lyapunov import TangentMap, freeplay_case_exponents, lorenz_exponents
+from flutter_sim.analysis.lyapunov import TangentMap, freeplay_case_exponents, lorenz_exponents
 
 ALPHA0 = math.radians(0.1)
 
@@ -94,7 +94,7 @@ def test_damped_case_exponent_is_the_largest_eigenvalue_real_part(fm_model):
 
 def test_limit_cycle_exponent_is_zero(fm_model):
     # gap ratio 0.05 at 130 m/s: the paper's Fig. 6 limit cycle (~110 Hz)
-    from flutter_sim.regimes import classify_response
+    from flutter_sim.analysis.regimes import classify_response
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, simulate
 
@@ -135,7 +135,7 @@ def test_bad_arguments_raise(fm_model):
 
 
 def test_section_peaks_of_a_sine_are_its_amplitude():
-    from flutter_sim.bifurcation import section_peaks
+    from flutter_sim.analysis.bifurcation import section_peaks
 
     t = np.arange(0.0, 1.0, 1e-4)
     w = 2 * math.pi * 113.0

@@ -16,7 +16,7 @@ from flutter_sim import config
 from flutter_sim.aero.gaf import generalized_aerodynamic_forces
 from flutter_sim.dynamics.simulator import FlightCondition, Simulator
 from flutter_sim.dynamics.statespace import aeroelastic_state_space
-from flutter_sim.flutter import linear_flutter, matched_flutter
+from flutter_sim.analysis.flutter import linear_flutter, matched_flutter
 from flutter_sim.system import build_aeroelastic_model
 
 RHO = 1.225

@@ -1,4 +1,4 @@
-"""Regimes from the dynamics, not from windows (flutter_sim.sweep.run_case).
+"""Regimes from the dynamics, not from windows (flutter_sim.analysis.sweep.run_case).
 
 Facts used (see outer_region_growth_rate): the freeplay moment is k_alpha alpha minus a bounded
 term, so below the linear flutter speed U_f (outer region stable) every response is bounded and
@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from flutter_sim.sweep import SweepSettings, outer_region_growth_rate, regime_map, run_case
+from flutter_sim.analysis.conditions import outer_region_growth_rate
+from flutter_sim.analysis.sweep import SweepSettings, regime_map, run_case
 
 
 

@@ -1,4 +1,4 @@
-"""Regime classifier (flutter_sim.regimes) on signals whose regime is known from outside.
+"""Regime classifier (flutter_sim.analysis.regimes) on signals whose regime is known from outside.
 
 Synthetic signals: decaying and growing sines (analytic), steady one- and two-tone periodic
 signals, and two standard chaotic signals: the Lorenz (1963) system x(t) at sigma = 10,
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flutter_sim.regimes import (REGIMES, RegimeEstimate, RegimeMonitor, RegimeThresholds,
+from flutter_sim.analysis.regimes import (REGIMES, RegimeEstimate, RegimeMonitor, RegimeThresholds,
                                  classify_response, large_amplitude_growth_rate, zero_one_test)
 
 FS = 2000.0                 # sample rate [Hz]

@@ -134,7 +134,7 @@ def config_models():
 
 @pytest.mark.parametrize("name, table2_m_s", [("fm", 140.5), ("direct", 140.5), ("nominal", 168.0)])
 def test_state_space_flutters_on_the_pk_point_without_spurious_poles(name, table2_m_s, config_models):
-    from flutter_sim import flutter
+    from flutter_sim.analysis import flutter
 
     model = config_models[name]
     pk0 = flutter.linear_flutter(model, "pk", RHO, airspeeds=np.arange(2.5, 400.0, 2.5))

@@ -1,4 +1,4 @@
-"""Parameter sweeps (flutter_sim.sweep): the paper's Fig. 9 trends and Fig. 10 on the fin,
+"""Parameter sweeps (flutter_sim.analysis.sweep): the paper's Fig. 9 trends and Fig. 10 on the fin,
 parallel execution (local processes, Dask), outputs, the ``flutter-sim sweep`` command.
 
 Paper facts (Lee & Kim 1995; shared/reference/lee_kim_1995.yaml): alpha0 = 0.1 deg rigid pitch;
@@ -23,7 +23,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import typical_section as ts  # noqa: E402
 
-from flutter_sim.sweep import (SweepSettings, divergence_speeds, parse_range,  # noqa: E402
+from flutter_sim.analysis.sweep import (SweepSettings, divergence_speeds, parse_range,  # noqa: E402
                                parse_values, regime_counts, regime_map, run_case,
                                write_divergence_csv, write_divergence_json, write_map_csv,
                                write_map_json)

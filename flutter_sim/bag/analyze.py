@@ -1,5 +1,5 @@
 """Offline analysis of a sim_node bag: per segment of constant parameters, the regime
-(flutter_sim.regimes.classify_response, the paper's words of Figs. 5-9), amplitude and
+(flutter_sim.analysis.regimes.classify_response, the paper's words of Figs. 5-9), amplitude and
 frequency of the root pitch, beside the classification the node published live.
 
 A segment starts at each ``run_events`` message (start, restart, reset, parameter change);
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from flutter_sim.bag.reader import BagRun, read_bag
-from flutter_sim.regimes import classify_response
+from flutter_sim.analysis.regimes import classify_response
 
 __all__ = ["Segment", "segment_run", "analyze_run", "analyze_bag"]
 

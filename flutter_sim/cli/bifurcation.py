@@ -1,7 +1,7 @@
 """``flutter-sim bifurcation --gap-ratio G --airspeeds A:B:step [--duration T] [--transient S]
 [--alpha0-deg A0] [--sample-rate HZ] [--workers N] [--scheduler ADDR] --out F.png [--json]``:
 the peaks of the root pitch on the Poincare section alpha-dot = 0 against airspeed
-(flutter_sim.bifurcation), the classic picture of the route to chaos; a CSV of the points is
+(flutter_sim.analysis.bifurcation), the classic picture of the route to chaos; a CSV of the points is
 written beside the PNG."""
 
 from __future__ import annotations
@@ -41,11 +41,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from flutter_sim.bifurcation import bifurcation_diagram, write_bifurcation_csv
+    from flutter_sim.analysis.bifurcation import bifurcation_diagram, write_bifurcation_csv
     from flutter_sim.config import load_fin_config
-    from flutter_sim.flutter import state_space_flutter
+    from flutter_sim.analysis.flutter import state_space_flutter
     from flutter_sim.plots.nonlinear import plot_bifurcation
-    from flutter_sim.sweep import parse_range
+    from flutter_sim.analysis.sweep import parse_range
     from flutter_sim.system import build_aeroelastic_model
 
     speeds = parse_range(args.airspeeds)

@@ -2,12 +2,12 @@
 [--mach M] [--density RHO] [--modes N] [--matched [--speed-of-sound A]] [--json] [--plot F.png]``:
 the linear flutter point of the fin beside the paper's Table 2 (V-g 140.5 m/s, 113.6 Hz,
 k = 0.397); with the config's ``references``, the flutter speed index and frequency ratio too
-(flutter_sim/speed_index.py). ``--matched``: the flutter point at the Mach number of its own
+(flutter_sim/analysis/speed_index.py). ``--matched``: the flutter point at the Mach number of its own
 speed, M = U_f / a, from the config's Mach tables (aero.mach_table), with the Mach-0 point
 beside it.
 
 ``flutter-sim flutter --at U [--density RHO] [--damping ZETA] [--json]``: the linear truth at
-one condition (flutter_sim.flutter.ground_truth), the same numbers the node's ground_truth topic
+one condition (flutter_sim.analysis.flutter.ground_truth), the same numbers the node's ground_truth topic
 carries: frequency and damping ratio of each aeroelastic mode outside the freeplay gap (with
 k_alpha) and inside it (k_alpha = 0), the state-space flutter point and the margin U_f - U."""
 
@@ -60,7 +60,7 @@ def run(args) -> int:
     import numpy as np
 
     from flutter_sim.config import load_fin_config
-    from flutter_sim.flutter import linear_flutter
+    from flutter_sim.analysis.flutter import linear_flutter
     from flutter_sim.system import build_aeroelastic_model
 
     if not (math.isfinite(args.density) and args.density > 0.0):
@@ -98,7 +98,7 @@ def run(args) -> int:
     out = result.to_dict()
     out.update(basis=basis, modes=int(model.n_modes), mach=float(cfg.aero.mach))
     if cfg.references is not None:
-        from flutter_sim.speed_index import reduced_flutter_results
+        from flutter_sim.analysis.speed_index import reduced_flutter_results
 
         out.update(reduced_flutter_results(cfg.references, cfg.planform, model.fin.total_mass,
                                            model.basis.frequencies_hz, result.speed_m_s,
@@ -135,7 +135,7 @@ def _scan(args):
 
 
 def _matched(args, cfg, build_aeroelastic_model) -> int:
-    from flutter_sim.flutter import linear_flutter, matched_flutter
+    from flutter_sim.analysis.flutter import linear_flutter, matched_flutter
 
     if not cfg.aero.matched:
         cfg = cfg.replace(**{"aero.mach": "matched"})
@@ -173,7 +173,7 @@ def _matched(args, cfg, build_aeroelastic_model) -> int:
 
 
 def _run_at(args, model, np) -> int:
-    from flutter_sim.flutter import ground_truth
+    from flutter_sim.analysis.flutter import ground_truth
 
     if not (math.isfinite(args.at) and 0.0 <= args.at <= args.speed_max):
         raise ValueError(f"--at {args.at!r}: must be in [0, --speed-max {args.speed_max:g}] m/s")

@@ -2,7 +2,7 @@
 [--transient S] [--exponents K] [--basis ...] [--config F] [--density RHO] [--json]
 [--plot convergence.png]`` or ``flutter-sim lyapunov --lorenz``: the largest Lyapunov exponents
 [1/s] of one case of the fin, from the exact integrator's tangent map (region matrix exponentials
-and a saltation matrix at every located corner crossing; flutter_sim.lyapunov), or the Lorenz
+and a saltation matrix at every located corner crossing; flutter_sim.analysis.lyapunov), or the Lorenz
 check (sigma 10, rho 28, beta 8/3; published lambda_1 = 0.9056)."""
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from flutter_sim.lyapunov import freeplay_case_exponents, lorenz_exponents
+    from flutter_sim.analysis.lyapunov import freeplay_case_exponents, lorenz_exponents
 
     if args.lorenz:
         res = lorenz_exponents(1000.0, n_exponents=3)
@@ -57,7 +57,7 @@ def run(args) -> int:
             raise ValueError(f"--airspeed {args.airspeed!r} and --duration {args.duration!r} "
                              f"must be > 0")
         from flutter_sim.config import load_fin_config
-        from flutter_sim.sweep import outer_region_growth_rate
+        from flutter_sim.analysis.conditions import outer_region_growth_rate
         from flutter_sim.system import build_aeroelastic_model
 
         cfg = load_fin_config(args.config)

@@ -46,7 +46,7 @@ def analyse(settings, cols, band=(20.0, 400.0)) -> dict:
     import numpy as np
     import scipy.signal
 
-    from flutter_sim import gust_response as gr
+    from flutter_sim.analysis import gust_response as gr
     from flutter_sim.config import load_fin_config
     from flutter_sim.dynamics.gusts import turbulence_generator, zoh_factor
     from flutter_sim.system import build_aeroelastic_model

@@ -32,7 +32,7 @@ def run(args) -> int:
 
     from flutter_sim.aero.chain import aero_chain_with_gust
     from flutter_sim.config import load_fin_config
-    from flutter_sim.flutter import AeroInterpolant, linear_stiffness, vg_flutter
+    from flutter_sim.analysis.flutter import AeroInterpolant, linear_stiffness, vg_flutter
     from flutter_sim.structure.fin import build_fin_model
     from flutter_sim.structure.modes import modal_basis
 

@@ -197,7 +197,7 @@ def run(args) -> int:
     from flutter_sim.config import load_fin_config
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, Simulator
-    from flutter_sim.regimes import classify_response
+    from flutter_sim.analysis.regimes import classify_response
     from flutter_sim.system import build_aeroelastic_model
 
     _check(args)
@@ -268,12 +268,12 @@ def run(args) -> int:
     else:
         est = classify_response(block.time_s, block.pitch_rad, freeplay_rad=gap,
                                 diverged=block.diverged, initial_pitch_rad=alpha0)
-        from flutter_sim.sweep import outer_region_growth_rate
+        from flutter_sim.analysis.conditions import outer_region_growth_rate
 
         outer = outer_region_growth_rate(model, args.airspeed, args.density, args.damping)
         regime = est.regime
         if regime == "divergent" and outer < 0.0 and not block.diverged:
-            # below U_f the response is bounded (sweep.outer_region_growth_rate): a growing
+            # below U_f the response is bounded (conditions.outer_region_growth_rate): a growing
             # record grows toward a limit cycle
             regime = "lco"
     out = {

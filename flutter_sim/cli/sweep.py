@@ -3,7 +3,7 @@
 the paper's Fig. 9 regime map (airspeed x gap ratio s/alpha0) or, with --divergence, Fig. 10
 (divergent flutter speed against gap ratio, by bisection in airspeed over the --airspeeds span).
 Each case runs at least --duration and on until its motion has settled, at most --max-duration
-(flutter_sim.sweep.run_case). Writes CSV, JSON and PNG into DIR. Ranges: start:stop:step, stop
+(flutter_sim.analysis.sweep.run_case). Writes CSV, JSON and PNG into DIR. Ranges: start:stop:step, stop
 included."""
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--tolerance", type=float, default=0.5, metavar="M_S",
                    help="bisection tolerance of --divergence [m/s] (default 0.5)")
     p.add_argument("--escape", action="store_true",
-                   help="Fig. 10 from escapes (flutter_sim.escape): over the --airspeeds grid "
+                   help="Fig. 10 from escapes (flutter_sim.analysis.escape): over the --airspeeds grid "
                         "above U_f, the escape time of --initial-conditions rigid pitches "
                         "within --record; writes escape.csv/json/png")
     p.add_argument("--initial-conditions", type=int, default=5, metavar="N",
@@ -59,9 +59,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from flutter_sim.config import load_fin_config
-    from flutter_sim.flutter import linear_flutter
+    from flutter_sim.analysis.flutter import linear_flutter
     from flutter_sim.plots.maps import plot_divergence, plot_regime_map
-    from flutter_sim.sweep import (SweepSettings, divergence_speeds, parse_range, parse_values,
+    from flutter_sim.analysis.sweep import (SweepSettings, divergence_speeds, parse_range, parse_values,
                                    regime_counts, regime_map, write_divergence_csv,
                                    write_divergence_json, write_map_csv, write_map_json)
     from flutter_sim.system import build_aeroelastic_model
@@ -84,7 +84,7 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     common = dict(workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
     if args.escape:
-        from flutter_sim.escape import escape_map, write_escape_csv, write_escape_json
+        from flutter_sim.analysis.escape import escape_map, write_escape_csv, write_escape_json
         from flutter_sim.plots.nonlinear import plot_escape
 
         u_lin = linear_flutter(model, "eig", air_density_kg_m3=args.density,

@@ -26,7 +26,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from flutter_sim.agard445 import validate
+    from flutter_sim.analysis.agard445 import validate
     from flutter_sim.config import ConfigError, load_fin_config
     from flutter_sim.config import default_fin_config_path
 

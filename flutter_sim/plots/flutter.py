@@ -1,6 +1,6 @@
 """Figures of the linear flutter analysis: V-g and V-f diagrams, root locus of Eq. (18).
 
-matplotlib is imported lazily, on the Agg backend. Inputs are flutter_sim.flutter.FlutterResult
+matplotlib is imported lazily, on the Agg backend. Inputs are flutter_sim.analysis.flutter.FlutterResult
 objects (their ``curves``)."""
 
 from __future__ import annotations

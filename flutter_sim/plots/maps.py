@@ -10,7 +10,7 @@ import numpy as np
 
 from flutter_sim.plots import pyplot, save_figure
 
-from flutter_sim.regimes import REGIMES
+from flutter_sim.analysis.regimes import REGIMES
 
 __all__ = ["plot_regime_map", "plot_divergence", "REGIME_STYLE"]
 
@@ -26,7 +26,7 @@ _LABEL = {"damped": "damped", "lco": "limit cycle", "chaotic": "chaotic", "diver
 
 def plot_regime_map(result, path: str | Path, title: str | None = None) -> Path:
     """Fig. 9: one marker per case, gap/amplitude ratio s/alpha0 on x, airspeed on y; result is
-    a flutter_sim.sweep.RegimeMap. Writes a PNG and returns its path."""
+    a flutter_sim.analysis.sweep.RegimeMap. Writes a PNG and returns its path."""
     plt = pyplot()
     grid = result.regime_grid()
     g, u = np.meshgrid(result.gap_ratios, result.airspeeds_m_s, indexing="ij")
@@ -50,7 +50,7 @@ def plot_regime_map(result, path: str | Path, title: str | None = None) -> Path:
 
 
 def plot_divergence(curve, path: str | Path, title: str | None = None) -> Path:
-    """Fig. 10: divergent flutter speed against gap ratio (a flutter_sim.sweep.DivergenceCurve),
+    """Fig. 10: divergent flutter speed against gap ratio (a flutter_sim.analysis.sweep.DivergenceCurve),
     with the linear flutter speed as a dashed line when known. Writes a PNG, returns its path."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 5))

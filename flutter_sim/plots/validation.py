@@ -11,7 +11,7 @@ __all__ = ["plot_fsi_against_mach"]
 
 
 def plot_fsi_against_mach(rows: list[dict], path: str | Path, title: str = "") -> Path:
-    """rows: flutter_sim.agard445.validate's output (mach, flutter_speed_index,
+    """rows: flutter_sim.analysis.agard445.validate's output (mach, flutter_speed_index,
     frequency_ratio, experiment{...}). Two panels: FSI and omega_f / omega_alpha against M."""
     plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flutter_sim.ros.parameters import PARAMETERS
-from flutter_sim.yaml_file import YamlFileError, load_yaml_file, load_yaml_text
+from flutter_sim.config.yaml_file import YamlFileError, load_yaml_file, load_yaml_text
 
 __all__ = ["ArgumentError", "CheckedArguments", "check_arguments", "nearest_name",
            "known_parameter_names", "NODE_NAME"]

@@ -75,7 +75,7 @@ from flutter_sim.ros.pacing import Pacer, StampBase
 from flutter_sim.ros.parameters import (PARAMETERS, actuator_from, coerce, descriptor,
                                         excitation_from, validate, validate_together)
 from flutter_sim.ros.publishing import Streams
-from flutter_sim.regimes import REGIMES
+from flutter_sim.analysis.regimes import REGIMES
 
 __all__ = ["SimNode", "main", "AMPLITUDE_BOUND_RAD", "DuplicateNodeError"]
 
@@ -319,9 +319,9 @@ class SimNode(Node):
         self.sim.set_hinge_disturbance(msg.data)
 
     def _send_truth(self) -> None:
-        """The linear ground truth (flutter_sim.flutter.ground_truth) at the current condition:
+        """The linear ground truth (flutter_sim.analysis.flutter.ground_truth) at the current condition:
         on a change (at most every _TRUTH_MIN_PERIOD_S) and every _TRUTH_PERIOD_S."""
-        from flutter_sim.flutter import ground_truth, state_space_flutter
+        from flutter_sim.analysis.flutter import ground_truth, state_space_flutter
 
         c = self.sim.condition
         zeta = float(self.p["modal_damping_ratio"])
@@ -386,7 +386,7 @@ class SimNode(Node):
         """A new run from the initial condition; its stamps start at the node clock's time
         (never before the last stamp published)."""
         from flutter_sim.dynamics.simulator import Simulator
-        from flutter_sim.regimes import RegimeMonitor
+        from flutter_sim.analysis.regimes import RegimeMonitor
 
         if self.started:
             self._flush_outputs()

@@ -5,7 +5,7 @@ Two streams of the same samples:
 
 * ``root_pitch`` and ``tip_accel/<sensor>`` at ``publish_rate_hz`` (400 Hz by default): the
   integrated samples through an anti-aliasing FIR and decimated
-  (:mod:`flutter_sim.decimation`), one message per topic per output sample, published when its
+  (:mod:`flutter_sim.dynamics.decimation`), one message per topic per output sample, published when its
   stamp is due, so they leave evenly paced (a tick per output sample). This is the stream
   that standard tools (``ros2 topic echo``, Foxglove, PlotJuggler, a plain ``rclpy.spin``
   monitor) take whole.
@@ -34,7 +34,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from flutter_sim.decimation import Decimator, design_antialias
+from flutter_sim.dynamics.decimation import Decimator, design_antialias
 from flutter_sim.ros import messages as m
 
 __all__ = ["Streams", "SENSOR_DEPTH", "BLOCK_DEPTH", "BLOCK_S", "sensor_qos", "block_qos",

@@ -2,7 +2,7 @@
 items 3 and 4): pitch_command and hinge_moment_disturbance reach the actuator and the hinge and
 are recorded per sample on ``inputs``; the airspeed ramps at airspeed_rate without a jump; the
 excitation generator is set by parameters; the latched ``ground_truth`` topic arrives on every
-condition change with labelled fields equal to flutter_sim.flutter.ground_truth (the same
+condition change with labelled fields equal to flutter_sim.analysis.flutter.ground_truth (the same
 numbers as ``flutter-sim flutter --at U``), and all of it is in the bag."""
 
 import math
@@ -96,7 +96,7 @@ def _bag(bag):
 
 def test_ground_truth_topic_has_labelled_fields_equal_to_the_core(run):
     from flutter_sim.config import load_fin_config
-    from flutter_sim.flutter import ground_truth
+    from flutter_sim.analysis.flutter import ground_truth
     from flutter_sim.system import build_aeroelastic_model
 
     name, kv = _truth_values(run["first_truth"])

@@ -128,7 +128,7 @@ def test_root_pitch_is_the_antialiased_decimated_block(run):
     with that sample's stamp: the node's filter is the documented one."""
     from sensor_msgs.msg import JointState
 
-    from flutter_sim.decimation import design_antialias
+    from flutter_sim.dynamics.decimation import design_antialias
 
     b = _block_table(run)
     bst = b["stamp_sec"].astype(np.int64) * 10**9 + b["stamp_nanosec"].astype(np.int64)
@@ -246,7 +246,7 @@ def test_sensor_noise_has_the_set_deviation(run):
     from rosbags.highlevel import AnyReader
 
     from flutter_sim.bag.reader import read_bag
-    from flutter_sim.decimation import design_antialias
+    from flutter_sim.dynamics.decimation import design_antialias
     from . import only_bag
 
     bag = only_bag(run["work"] / "runs_fin2")

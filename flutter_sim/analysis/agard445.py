@@ -68,8 +68,8 @@ def validate(cfg, points=EXPERIMENT, speed_max_m_s: float = 700.0, cache_dir=Non
     ``frequency_error`` compare the dimensional flutter speed and frequency with the measured
     ones (f = ratio x 239.3 rad/s / 2 pi): they carry the model's torsion and mass errors too.
     """
-    from flutter_sim.flutter import linear_flutter
-    from flutter_sim.speed_index import reduced_flutter_results
+    from flutter_sim.analysis.flutter import linear_flutter
+    from flutter_sim.analysis.speed_index import reduced_flutter_results
     from flutter_sim.system import build_aeroelastic_model
 
     rows = []

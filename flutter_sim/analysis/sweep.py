@@ -5,7 +5,7 @@ default), with the freeplay half-gap s = gap_ratio * alpha0 (Eq. 12; gap ratio 0
 hinge), runs the time simulation (``flutter_sim.dynamics.simulator.Simulator``) for at least
 ``duration_s`` and on, in steps, until the motion has settled, the amplitude bound is hit or
 ``max_duration_s`` is reached, and classifies the settled response
-(``flutter_sim.regimes.classify_response``; the decision rules are in :func:`run_case`).
+(``flutter_sim.analysis.regimes.classify_response``; the decision rules are in :func:`run_case`).
 
 * :func:`regime_map` -- the Fig. 9 map: one regime per (gap ratio, airspeed).
 * :func:`divergence_speeds` -- Fig. 10: per gap ratio, the lowest airspeed whose response is
@@ -21,20 +21,16 @@ and results are stored in case order whatever the completion order.
 
 from __future__ import annotations
 
-import csv
-import json
 import math
-import os
-import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
-from flutter_sim.regimes import REGIMES, classify_response, large_amplitude_growth_rate
+from flutter_sim.analysis.conditions import flight_mach, outer_region_growth_rate
+from flutter_sim.analysis.executors import execute, write_csv, write_json
+from flutter_sim.analysis.regimes import REGIMES, classify_response, large_amplitude_growth_rate
 
 __all__ = [
     "SweepSettings",
@@ -44,16 +40,12 @@ __all__ = [
     "parse_range",
     "parse_values",
     "run_case",
-    "outer_region_growth_rate",
-    "model_at_flight_mach",
     "regime_map",
     "divergence_speeds",
     "write_map_csv",
     "write_map_json",
     "write_divergence_csv",
     "write_divergence_json",
-    "write_csv",
-    "write_json",
     "regime_counts",
 ]
 
@@ -75,7 +67,7 @@ class SweepSettings:
     regime call is the same for this many consecutive checks (a check every half window);
     integrator: 'exact' | 'reference'; structural_damping: zeta (None: the model's);
     lyapunov_s: the largest Lyapunov exponent of a bounded, sustained response is measured
-    over this time [s] from the last state of the record (flutter_sim.lyapunov; 0: not) and
+    over this time [s] from the last state of the record (flutter_sim.analysis.lyapunov; 0: not) and
     decides lco against chaotic (see :func:`run_case`).
     """
 
@@ -131,12 +123,12 @@ class SweepSettings:
 
 @dataclass(frozen=True)
 class CaseResult:
-    """One simulated case and its regime (see flutter_sim.regimes.RegimeEstimate).
+    """One simulated case and its regime (see flutter_sim.analysis.regimes.RegimeEstimate).
 
     simulated_s: time of the last sample [s]; stop: why the run ended -- 'fixed' (fixed-length record),
     'settled', 'bound' (amplitude bound hit: divergent), 'max_duration' (not settled by
     max_duration_s); large_amplitude_growth_1_s: the envelope growth rate extrapolated to
-    infinite amplitude [1/s] (flutter_sim.regimes.large_amplitude_growth_rate), computed only
+    infinite amplitude [1/s] (flutter_sim.analysis.regimes.large_amplitude_growth_rate), computed only
     when the envelope is still growing at max_duration_s (NaN otherwise); escape_time_s: when
     the trajectory left the amplitude bound [s] (NaN: it did not within the record);
     outer_growth_1_s: the largest real part of the eigenvalues of the outer linear region (the
@@ -254,38 +246,6 @@ def parse_values(text: str) -> np.ndarray:
 
 # --------------------------------------------------------------------------- one case
 
-def outer_region_growth_rate(model, airspeed_m_s: float, air_density_kg_m3: float = 1.225,
-                             structural_damping: float | None = None) -> float:
-    """Largest real part [1/s] of the eigenvalues of the outer linear region: Eq. (18) with the
-    hinge spring k_alpha closed in (the linear system; its sign change is the state-space
-    flutter speed U_f).
-
-    Why it decides boundedness: the freeplay moment is f(alpha) = k_alpha alpha - k_alpha
-    sat_s(alpha), with |sat_s| <= s (the clipped pitch). So x' = A_out x + b k_alpha sat_s(alpha)
-    is the outer linear system driven by a bounded input: when A_out is stable every response
-    stays bounded, |x(t)| <= |e^{A_out t}| |x0| + k_alpha s |b| int_0^inf |e^{A_out t}| dt, and
-    can only settle into damped, lco or chaotic motion. Divergence needs A_out unstable."""
-    from flutter_sim.dynamics.statespace import aeroelastic_state_space, linearized_matrix
-
-    u = float(airspeed_m_s)
-    ss = aeroelastic_state_space(model_at_flight_mach(model, u), u, float(air_density_kg_m3),
-                                 damping_ratio=structural_damping)
-    a_out = linearized_matrix(ss, float(model.basis.k_alpha))
-    return float(np.max(np.linalg.eigvals(a_out).real))
-
-
-def _mach(model, airspeed_m_s: float) -> float:
-    """The Mach number the model flies at U (U / a when matched; its own otherwise)."""
-    mach_at = getattr(model, "mach_at", None)
-    return float(mach_at(airspeed_m_s)) if mach_at is not None else 0.0
-
-
-def model_at_flight_mach(model, airspeed_m_s: float):
-    """The model with its Roger fit at the Mach number of airspeed U (as the Simulator flies)."""
-    at_mach = getattr(model, "at_mach", None)
-    return at_mach(_mach(model, airspeed_m_s)) if at_mach is not None else model
-
-
 def run_case(model, airspeed_m_s: float, gap_ratio: float,
              settings: SweepSettings = SweepSettings()) -> CaseResult:
     """Simulate one (airspeed, gap ratio) case from the rigid pitch alpha0 and classify its
@@ -293,7 +253,7 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
     Fig. 9).
 
     The incremental Simulator runs duration_s first and the record is classified as a
-    fixed-length one would be (flutter_sim.regimes.classify_response on its last
+    fixed-length one would be (flutter_sim.analysis.regimes.classify_response on its last
     1 - settle_fraction). Unless settings.settling is False, the run then goes on in steps of
     half that analysis window W, classifying the trailing window after every step, until one of:
 
@@ -345,7 +305,7 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
     # amplitude bound is needed, and none is hit by a long growth toward a large limit cycle.
     bounded = outer < 0.0
     bound = math.inf if bounded else settings.bound_factor * max(a0, s)
-    sim = Simulator(model, FlightCondition(u, settings.air_density_kg_m3, mach=_mach(model, u)),
+    sim = Simulator(model, FlightCondition(u, settings.air_density_kg_m3, mach=flight_mach(model, u)),
                     hinge,
                     sample_rate_hz=settings.sample_rate_hz, initial_pitch_rad=a0,
                     structural_damping=settings.structural_damping, amplitude_bound_rad=bound,
@@ -469,7 +429,7 @@ LYAPUNOV_CHAOS_FRACTION = 0.02
 def _largest_exponent(sim, hinge, duration_s: float) -> float:
     """Largest Lyapunov exponent [1/s] over duration_s from the simulator's current state (the
     tangent vector aligns over the first quarter, which is not averaged)."""
-    from flutter_sim.lyapunov import TangentMap
+    from flutter_sim.analysis.lyapunov import TangentMap
 
     tm = TangentMap(sim.ss, hinge, sim.sample_period_s)
     r = tm.exponents(sim.state, duration_s, transient_s=0.25 * duration_s)
@@ -562,76 +522,6 @@ def _bisect_divergence(model, gap_ratio: float, lo: float, hi: float, tol: float
 
 # --------------------------------------------------------------------------- execution
 
-_WORKER_MODEL = None
-
-
-def _init_worker(model) -> None:
-    global _WORKER_MODEL
-    _WORKER_MODEL = model
-    # One BLAS thread per worker: the pool already fills the cores, and a multi-threaded BLAS
-    # in every worker on small (36 x 36) matrices only oversubscribes them.
-    threadpool_limits(1)
-
-
-def _call_in_worker(fn: Callable, args: tuple):
-    return fn(_WORKER_MODEL, *args)
-
-
-def _call_with_model(model, fn: Callable, args: tuple):
-    with threadpool_limits(1):  # as in _init_worker: the cluster's processes fill the cores
-        return fn(model, *args)
-
-
-def _progress(total: int, enabled: bool, desc: str):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, file=sys.stderr, disable=not enabled, leave=False,
-                dynamic_ncols=True)
-
-
-def _execute(fn: Callable, tasks: Sequence[tuple], model, *, workers: int | None,
-             scheduler: Any, progress: bool, desc: str) -> list:
-    """fn(model, *task) for every task; results in task order."""
-    results: list = [None] * len(tasks)
-    bar = _progress(len(tasks), progress, desc)
-    try:
-        if scheduler is not None:
-            from dask.distributed import Client, as_completed as dask_completed
-
-            own = not isinstance(scheduler, Client)
-            client = Client(scheduler) if own else scheduler
-            try:
-                remote_model = client.scatter(model, broadcast=True)
-                futures = [client.submit(_call_with_model, remote_model, fn, t, pure=False)
-                           for t in tasks]
-                index = {f.key: i for i, f in enumerate(futures)}
-                for fut in dask_completed(futures):
-                    results[index[fut.key]] = fut.result()
-                    bar.update(1)
-            finally:
-                if own:
-                    client.close()
-            return results
-        n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
-        if n_workers < 1:
-            raise ValueError(f"workers = {workers!r} must be >= 1")
-        if n_workers == 1 or len(tasks) <= 1:
-            with threadpool_limits(1):  # as the workers: same round-off, same chaotic cases
-                for i, t in enumerate(tasks):
-                    results[i] = fn(model, *t)
-                    bar.update(1)
-            return results
-        with ProcessPoolExecutor(max_workers=min(n_workers, len(tasks)), initializer=_init_worker,
-                                 initargs=(model,)) as pool:
-            futures = {pool.submit(_call_in_worker, fn, t): i for i, t in enumerate(tasks)}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update(1)
-        return results
-    finally:
-        bar.close()
-
-
 def _grid(values, name: str, positive: bool) -> np.ndarray:
     v = np.asarray(values, dtype=float).reshape(-1)
     if v.size == 0 or not np.all(np.isfinite(v)):
@@ -651,7 +541,7 @@ def regime_map(model, airspeeds_m_s, gap_ratios, settings: SweepSettings = Sweep
     us = _grid(airspeeds_m_s, "airspeeds_m_s", positive=True)
     gs = _grid(gap_ratios, "gap_ratios", positive=False)
     tasks = [(float(u), float(g), settings) for g in gs for u in us]
-    cases = _execute(run_case, tasks, model, workers=workers, scheduler=scheduler,
+    cases = execute(run_case, tasks, model, workers=workers, scheduler=scheduler,
                      progress=progress, desc="regime map")
     return RegimeMap(us, gs, tuple(cases), settings)
 
@@ -669,7 +559,7 @@ def divergence_speeds(model, gap_ratios, speed_range_m_s: tuple[float, float],
     if not (math.isfinite(tolerance_m_s) and tolerance_m_s > 0.0):
         raise ValueError(f"tolerance_m_s = {tolerance_m_s!r} must be > 0")
     tasks = [(float(g), lo, hi, float(tolerance_m_s), settings) for g in gs]
-    out = _execute(_bisect_divergence, tasks, model, workers=workers, scheduler=scheduler,
+    out = execute(_bisect_divergence, tasks, model, workers=workers, scheduler=scheduler,
                    progress=progress, desc="divergence speed")
     return DivergenceCurve(gs, np.array([o[0] for o in out]), (lo, hi), float(tolerance_m_s),
                            settings, tuple(o[1] for o in out), float(linear_flutter_speed_m_s))
@@ -683,28 +573,9 @@ _CSV_FIELDS = ("gap_ratio", "airspeed_m_s", "freeplay_rad", "regime", "amplitude
                "lyapunov_1_s")
 
 
-def write_csv(path: str | Path, header: Sequence[str], rows) -> Path:
-    """A CSV file of header and rows (values as _fmt writes them: repr floats, '' for NaN)."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with p.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for row in rows:
-            w.writerow([_fmt(v) for v in row])
-    return p
-
-
 def write_map_csv(result: RegimeMap, path: str | Path) -> Path:
     """One row per case (columns: _CSV_FIELDS)."""
     return write_csv(path, _CSV_FIELDS, ([getattr(c, f) for f in _CSV_FIELDS] for c in result.cases))
-
-
-def write_json(data: dict, path: str | Path) -> Path:
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(data, indent=1) + "\n")
-    return p
 
 
 def write_map_json(result: RegimeMap, path: str | Path) -> Path:
@@ -718,14 +589,6 @@ def write_divergence_csv(curve: DivergenceCurve, path: str | Path) -> Path:
 
 def write_divergence_json(curve: DivergenceCurve, path: str | Path) -> Path:
     return write_json(curve.to_dict(), path)
-
-
-def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    if isinstance(v, float):
-        return "" if not math.isfinite(v) else repr(v)
-    return str(v)
 
 
 def regime_counts(result: RegimeMap) -> dict[str, int]:

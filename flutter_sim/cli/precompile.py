@@ -1,6 +1,6 @@
 """Compile the exact integrator's numba kernels ahead of the first run.
 
-``python -m flutter_sim.precompile`` builds the packaged default fin (without touching the aero
+``python -m flutter_sim.cli.precompile`` builds the packaged default fin (without touching the aero
 cache) and runs ``dynamics.simulator.warm_up`` on it once: numba compiles every kernel the node
 uses and caches the machine code beside the installed sources (``cache=True``). The colcon/pip
 install step of setup.py runs it, so the first ``ros2 run flutter_sim sim_node`` after a build
@@ -16,7 +16,7 @@ import time
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m flutter_sim.precompile [FIN_YAML]`` (default: the packaged fin.yaml)."""
+    """``python -m flutter_sim.cli.precompile [FIN_YAML]`` (default: the packaged fin.yaml)."""
     argv = sys.argv[1:] if argv is None else argv
     t0 = time.perf_counter()
     try:
@@ -28,10 +28,10 @@ def main(argv: list[str] | None = None) -> int:
         model = build_aeroelastic_model(load_fin_config(path), "fm", cache_dir=False)
         warm_up(model)
     except Exception as exc:   # noqa: BLE001 - an optimisation must not fail an install
-        print(f"flutter_sim.precompile: kernels not precompiled ({exc}); the first run compiles "
+        print(f"flutter_sim.cli.precompile: kernels not precompiled ({exc}); the first run compiles "
               f"them", file=sys.stderr)
         return 0
-    print(f"flutter_sim.precompile: numba kernels compiled in {time.perf_counter() - t0:.1f} s")
+    print(f"flutter_sim.cli.precompile: numba kernels compiled in {time.perf_counter() - t0:.1f} s")
     return 0
 
 

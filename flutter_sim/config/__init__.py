@@ -251,7 +251,7 @@ class Sensor:
 
 @dataclass(frozen=True)
 class References:
-    """What the reduced flutter results are referred to (flutter_sim/speed_index.py).
+    """What the reduced flutter results are referred to (flutter_sim/analysis/speed_index.py).
 
     Flutter speed index U_f / (b_s omega_alpha sqrt(mu)) and frequency ratio
     omega_f / omega_alpha: b_s = ``semi_root_chord_m``; omega_alpha = 2 pi f of mode
@@ -318,7 +318,7 @@ def memory_limit_bytes() -> float:
 def default_fin_config_path() -> Path:
     """``config/fin.yaml`` of the source tree, or its installed copy under share/."""
     here = Path(__file__).resolve().parent
-    candidates = [here.parent / "config" / "fin.yaml"]
+    candidates = [here.parents[1] / "config" / "fin.yaml"]
     # colcon installs into an ament prefix (share/<pkg>; a sourced workspace comes first in
     # AMENT_PREFIX_PATH), pip installs data_files under sys.prefix.
     prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
@@ -331,7 +331,7 @@ def default_fin_config_path() -> Path:
 
 def load_fin_config(path: str | Path | None = None) -> FinConfig:
     """Load and validate a fin YAML file (default: the package's ``config/fin.yaml``)."""
-    from flutter_sim.yaml_file import YamlFileError, load_yaml_file
+    from flutter_sim.config.yaml_file import YamlFileError, load_yaml_file
 
     p = Path(path) if path is not None else default_fin_config_path()
     if p.is_dir():

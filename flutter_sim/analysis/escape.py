@@ -1,7 +1,7 @@
 """Fig. 10 from the dynamics: when does the freeplay fin escape to divergent flutter?
 
 Divergence of the freeplay system needs the outer linear region unstable (U above the linear
-flutter speed U_f; below it every response is bounded, flutter_sim.sweep.outer_region_growth_rate)
+flutter speed U_f; below it every response is bounded, flutter_sim.analysis.conditions.outer_region_growth_rate)
 and the trajectory leaving the amplitude bound. Above U_f a bounded chaotic motion may be a
 transient that escapes late (transient chaos): its lifetime depends on the initial condition
 and grows steeply as U falls toward the boundary crisis. So instead of one bisected speed per
@@ -87,11 +87,11 @@ def escape_time(model, airspeed_m_s: float, freeplay_rad: float, alpha0_rad: flo
     bound_factor * max(alpha0, s), NaN when it does not within record_s (exact integrator)."""
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, Simulator
-    from flutter_sim.sweep import _mach
+    from flutter_sim.analysis.conditions import flight_mach
 
     bound = bound_factor * max(alpha0_rad, freeplay_rad)
     u = float(airspeed_m_s)
-    sim = Simulator(model, FlightCondition(u, air_density_kg_m3, mach=_mach(model, u)),
+    sim = Simulator(model, FlightCondition(u, air_density_kg_m3, mach=flight_mach(model, u)),
                     Freeplay(float(model.basis.k_alpha), float(freeplay_rad)),
                     sample_rate_hz=sample_rate_hz, initial_pitch_rad=alpha0_rad,
                     amplitude_bound_rad=bound)
@@ -109,7 +109,7 @@ def escape_time(model, airspeed_m_s: float, freeplay_rad: float, alpha0_rad: flo
 
 def _escape_row(model, airspeed, gap_ratio, alpha0s, freeplay_alpha0, record_s, density,
                 bound_factor, sample_rate_hz):
-    from flutter_sim.sweep import outer_region_growth_rate
+    from flutter_sim.analysis.conditions import outer_region_growth_rate
 
     if outer_region_growth_rate(model, airspeed, density) < 0.0:
         return [float("nan")] * len(alpha0s)      # bounded: no escape is possible
@@ -126,7 +126,7 @@ def escape_map(model, gap_ratios, airspeeds_m_s, *, record_s: float = 8.0,
                workers: int | None = None, scheduler=None, progress: bool = True) -> EscapeMap:
     """Escape times over gap ratios x airspeeds x initial conditions (one task per (gap,
     airspeed), on local processes or Dask as the sweeps run)."""
-    from flutter_sim.sweep import _execute
+    from flutter_sim.analysis.executors import execute
 
     gs = np.asarray(gap_ratios, float).reshape(-1)
     us = np.asarray(airspeeds_m_s, float).reshape(-1)
@@ -145,7 +145,7 @@ def escape_map(model, gap_ratios, airspeeds_m_s, *, record_s: float = 8.0,
     tasks = [(float(u), float(g), tuple(alpha0s.tolist()), float(alpha0_rad), float(record_s),
               float(air_density_kg_m3), float(bound_factor), float(sample_rate_hz))
              for g in gs for u in us]
-    rows = _execute(_escape_row, tasks, model, workers=workers, scheduler=scheduler,
+    rows = execute(_escape_row, tasks, model, workers=workers, scheduler=scheduler,
                     progress=progress, desc="escape times")
     times = np.array(rows, dtype=float).reshape(gs.size, us.size, alpha0s.size)
     return EscapeMap(gs, us, times, float(record_s), alpha0s, float(alpha0_rad),
@@ -154,7 +154,7 @@ def escape_map(model, gap_ratios, airspeeds_m_s, *, record_s: float = 8.0,
 
 def write_escape_csv(result: EscapeMap, path) -> Path:
     """Per gap ratio: the first, median and all escape speeds."""
-    from flutter_sim.sweep import write_csv
+    from flutter_sim.analysis.executors import write_csv
 
     sp = result.speeds()
     return write_csv(path, ("gap_ratio", "first_escape_speed_m_s", "median_escape_speed_m_s",
@@ -164,6 +164,6 @@ def write_escape_csv(result: EscapeMap, path) -> Path:
 
 
 def write_escape_json(result: EscapeMap, path) -> Path:
-    from flutter_sim.sweep import write_json
+    from flutter_sim.analysis.executors import write_json
 
     return write_json(result.to_dict(), path)

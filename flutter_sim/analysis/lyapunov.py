@@ -301,7 +301,7 @@ def freeplay_case_exponents(model, airspeed_m_s: float, freeplay_rad: float,
     amplitude_bound_rad: default 50 max(alpha0, s) (the sweeps' bound)."""
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.statespace import aeroelastic_state_space
-    from flutter_sim.sweep import model_at_flight_mach
+    from flutter_sim.analysis.conditions import model_at_flight_mach
 
     u = float(airspeed_m_s)
     ss = aeroelastic_state_space(model_at_flight_mach(model, u), u, float(air_density_kg_m3),

@@ -91,11 +91,11 @@ def _one_speed(model, airspeed: float, gap_ratio: float, duration_s: float, tran
                min_prominence: float):
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, simulate
-    from flutter_sim.sweep import _mach
+    from flutter_sim.analysis.conditions import flight_mach
 
     s = gap_ratio * alpha0_rad
     u = float(airspeed)
-    blk = simulate(model, FlightCondition(u, density, mach=_mach(model, u)),
+    blk = simulate(model, FlightCondition(u, density, mach=flight_mach(model, u)),
                    Freeplay(float(model.basis.k_alpha), s), duration_s=duration_s,
                    sample_rate_hz=sample_rate_hz, initial_pitch_rad=alpha0_rad,
                    amplitude_bound_rad=bound_factor * max(alpha0_rad, s))
@@ -116,7 +116,7 @@ def bifurcation_diagram(model, gap_ratio: float, airspeeds_m_s, *, duration_s: f
     the sweeps run). transient_s: default half of duration_s; min_prominence: see
     section_peaks (default 0.1: the peaks of the flutter oscillation, not the ripples of the
     high FM modes on it)."""
-    from flutter_sim.sweep import _execute
+    from flutter_sim.analysis.executors import execute
 
     g = float(gap_ratio)
     if not (math.isfinite(g) and g >= 0.0):
@@ -131,7 +131,7 @@ def bifurcation_diagram(model, gap_ratio: float, airspeeds_m_s, *, duration_s: f
                          f"0 <= transient < duration")
     tasks = [(float(u), g, d, tr, float(alpha0_rad), float(sample_rate_hz),
               float(air_density_kg_m3), float(bound_factor), float(min_prominence)) for u in us]
-    out = _execute(_one_speed, tasks, model, workers=workers, scheduler=scheduler,
+    out = execute(_one_speed, tasks, model, workers=workers, scheduler=scheduler,
                    progress=progress, desc="bifurcation")
     return BifurcationDiagram(g, us, tuple(o[0] for o in out), np.array([o[1] for o in out]),
                               d, tr, float(alpha0_rad), float(sample_rate_hz),
@@ -140,7 +140,7 @@ def bifurcation_diagram(model, gap_ratio: float, airspeeds_m_s, *, duration_s: f
 
 def write_bifurcation_csv(diagram: BifurcationDiagram, path) -> Path:
     """One row per section point: airspeed_m_s, alpha_deg."""
-    from flutter_sim.sweep import write_csv
+    from flutter_sim.analysis.executors import write_csv
 
     return write_csv(path, ("airspeed_m_s", "alpha_deg"),
                      ((float(u), math.degrees(float(a)))
