@@ -94,6 +94,8 @@ def config_key(cfg: config.FinConfig, basis_name: str, n_modes: int, **extra) ->
     setting), the basis name, the number of modes, code_version() and any ``extra`` plain data
     (e.g. the Mach number of one table, the fit's fixed settings)."""
     sections = {name: getattr(cfg, name) for name in AERO_SECTIONS}
+    if getattr(cfg, "structure", None) is not None:  # a deck or mode table: path and its sha256
+        sections["structure"] = cfg.structure
     return config.config_digest(sections, {"basis": basis_name, "n_modes": int(n_modes),
                                            "code": code_version(), **extra})
 

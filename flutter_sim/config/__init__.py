@@ -37,6 +37,8 @@ __all__ = [
     "Rfa",
     "Sensor",
     "References",
+    "Structure",
+    "STRUCTURE_SOURCES",
     "FinConfig",
     "load_fin_config",
     "fin_config_from_mapping",
@@ -270,14 +272,37 @@ class References:
                                                  metadata=_range(0.0, None, lo_open=True))
 
 
+#: where the fin's structure comes from when a ``structure`` section is given
+STRUCTURE_SOURCES = ("bdf", "mode_table")
+
+
 @dataclass(frozen=True)
+class Structure:
+    """A structure from outside (docs/nastran.md): ``source: bdf`` (a Nastran bulk data deck,
+    structure/bdf.py) or ``mode_table`` (a CSV table of modes, structure/imported_modes.py) at
+    ``path`` (relative to the YAML file). ``planar_tolerance``: the largest out-of-plane offset
+    of a point, relative to the fin's size. ``sha256``: the file's digest, filled in at loading
+    (part of every cache key, so a changed file never reuses a stale model); when the YAML gives
+    it, the file must match it. Without this section the fin is the plate of ``thickness``,
+    ``material`` and ``mesh``."""
+
+    source: str = field(metadata=_choice(*STRUCTURE_SOURCES))
+    path: str
+    planar_tolerance: float = field(default=1e-6, metadata=_range(0.0, 0.1))
+    sha256: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
 class FinConfig:
-    """The whole fin model: structure, hinge, fictitious mass, aerodynamics, sensors."""
+    """The whole fin model: structure, hinge, fictitious mass, aerodynamics, sensors.
+
+    thickness, material, mesh: the plate fin's (required without ``structure``, absent with
+    one: the deck or the mode table gives the structure)."""
 
     planform: Planform
-    thickness: Thickness
-    material: Material
-    mesh: Mesh
+    thickness: Thickness | None = None
+    material: Material | None = None
+    mesh: Mesh | None = None
     support: Support
     hinge: Hinge
     fictitious_mass: FictitiousMass
@@ -287,6 +312,14 @@ class FinConfig:
     rfa: Rfa
     sensors: dict[str, Sensor]
     references: References | None = None
+    # omitted from config_to_mapping when None, so the plate configs' digests (cache keys) and
+    # recorded mappings stay what they were before the section existed
+    structure: Structure | None = field(default=None, metadata={"omit_none": True})
+
+    @property
+    def structure_source(self) -> str:
+        """'plate' (thickness, material, mesh), 'bdf' or 'mode_table'."""
+        return "plate" if self.structure is None else self.structure.source
 
     def replace(self, **changes: Any) -> "FinConfig":
         """A copy with some sections or dotted keys changed: ``cfg.replace(**{"hinge.k_alpha_nm_per_rad": 0})``."""
@@ -340,6 +373,11 @@ def load_fin_config(path: str | Path | None = None) -> FinConfig:
         data = load_yaml_file(p)   # duplicate keys, binary files: errors naming the file
     except YamlFileError as exc:
         raise ConfigError(str(exc)) from exc
+    if isinstance(data, Mapping) and isinstance(data.get("structure"), Mapping):
+        st = dict(data["structure"])
+        if isinstance(st.get("path"), str) and not Path(st["path"]).expanduser().is_absolute():
+            st["path"] = str((p.parent / Path(st["path"]).expanduser()).resolve())
+        data = {**data, "structure": st}
     try:
         return fin_config_from_mapping(data)
     except ConfigError as exc:
@@ -347,10 +385,46 @@ def load_fin_config(path: str | Path | None = None) -> FinConfig:
 
 
 def fin_config_from_mapping(data: Any) -> FinConfig:
-    """Build a validated FinConfig from plain data (as parsed from YAML)."""
+    """Build a validated FinConfig from plain data (as parsed from YAML). A relative
+    ``structure.path`` is taken from the working directory (load_fin_config: from the YAML's)."""
     cfg = _build(FinConfig, data, "")
+    cfg = _check_structure(cfg)
     _cross_checks(cfg)
     return cfg
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 hex digest of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _check_structure(cfg: FinConfig) -> FinConfig:
+    """The plate sections against the structure section; the structure file's digest."""
+    st = cfg.structure
+    plate = ("thickness", "material", "mesh")
+    if st is None:
+        for k in plate:
+            if getattr(cfg, k) is None:
+                raise ConfigError(f"{k}: missing (the plate fin; or give a structure section "
+                                  f"naming a deck or a mode table)")
+        return cfg
+    for k in plate:
+        if getattr(cfg, k) is not None:
+            raise ConfigError(f"{k}: does not apply with structure.source {st.source!r} (the "
+                              f"{'deck' if st.source == 'bdf' else 'mode table'} gives the "
+                              f"structure): remove it")
+    p = Path(st.path).expanduser()
+    if not p.is_file():
+        raise ConfigError(f"structure.path: {st.path!r} is not a file")
+    digest = file_sha256(p)
+    if st.sha256 is not None and st.sha256 != digest:
+        raise ConfigError(f"structure.sha256: {st.sha256!r} but {st.path} has {digest!r} (the "
+                          f"file changed)")
+    return dataclasses.replace(cfg, structure=dataclasses.replace(st, path=str(p), sha256=digest))
 
 
 def _build(cls: type, data: Any, path: str) -> Any:
@@ -454,7 +528,7 @@ def _cross_checks(cfg: FinConfig) -> None:
         if not 0.0 < w or cfg.support.hinge_x_m - w < 0.0 or cfg.support.hinge_x_m + w > pf.root_chord_m:
             raise ConfigError(f"support.segment_half_width_m: {w!r} must be > 0 and keep the shaft "
                               f"inside the root chord")
-    if cfg.mesh.chordwise_grading != 1.0:
+    if cfg.mesh is not None and cfg.mesh.chordwise_grading != 1.0:
         if cfg.support.kind != "segment":
             raise ConfigError(f"mesh.chordwise_grading: {cfg.mesh.chordwise_grading!r} grades "
                               f"towards the shaft's ends, which needs support.kind segment "
@@ -465,8 +539,10 @@ def _cross_checks(cfg: FinConfig) -> None:
         if cfg.mesh.chordwise_elements < need:
             raise ConfigError(f"mesh.chordwise_elements: {cfg.mesh.chordwise_elements!r} is too "
                               f"few for mesh.chordwise_grading (needs >= {need})")
-    _check_material(cfg.material)
-    _check_thickness(cfg.thickness)
+    if cfg.material is not None:
+        _check_material(cfg.material)
+    if cfg.thickness is not None:
+        _check_thickness(cfg.thickness)
     ref = cfg.references
     if ref is not None:
         if (ref.volume == "given") != (ref.volume_m3 is not None):
@@ -488,7 +564,7 @@ def _cross_checks(cfg: FinConfig) -> None:
     if cfg.rfa.match_steady and 0.0 not in ks:
         raise ConfigError(f"aero.reduced_frequencies: {list(ks)!r} has no k = 0, which "
                           f"rfa.match_steady: true needs (add 0.0, or set match_steady false)")
-    if cfg.modes.count > 3 * (2 * cfg.mesh.chordwise_elements + 1) * (2 * cfg.mesh.spanwise_elements + 1):
+    if cfg.mesh is not None and cfg.modes.count > 3 * (2 * cfg.mesh.chordwise_elements + 1) * (2 * cfg.mesh.spanwise_elements + 1):
         raise ConfigError(f"modes.count: {cfg.modes.count!r} exceeds the mesh's DOF count")
     for name, s in cfg.sensors.items():
         if not _ROS_NAME_TOKEN.fullmatch(str(name)) or "__" in str(name):
@@ -578,7 +654,8 @@ def _check_thickness(t: Thickness) -> None:
 def config_to_mapping(obj: Any) -> Any:
     """Plain data (dicts, lists, numbers) of a config dataclass: the inverse of loading."""
     if dataclasses.is_dataclass(obj):
-        return {f.name: config_to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return {f.name: config_to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                if not (f.metadata.get("omit_none") and getattr(obj, f.name) is None)}
     if isinstance(obj, dict):
         return {k: config_to_mapping(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):

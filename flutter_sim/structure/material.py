@@ -19,7 +19,8 @@ import numpy as np
 
 from flutter_sim.config import Material
 
-__all__ = ["lamina_stiffness", "transverse_shear_stiffness", "plate_constitutive"]
+__all__ = ["lamina_stiffness", "rotate_plane_stiffness", "transverse_shear_stiffness",
+           "plate_constitutive"]
 
 
 def lamina_stiffness(e1: float, e2: float, g12: float, nu12: float, angle_rad: float = 0.0
@@ -30,12 +31,19 @@ def lamina_stiffness(e1: float, e2: float, g12: float, nu12: float, angle_rad: f
     if not den > 0.0:
         raise ValueError(f"lamina: 1 - nu12 nu21 = {den!r} must be > 0")
     q11, q22, q12, q66 = e1 / den, e2 / den, nu12 * e2 / den, g12
+    q = np.array([[q11, q12, 0.0], [q12, q22, 0.0], [0.0, 0.0, q66]])
+    return rotate_plane_stiffness(q, angle_rad)
+
+
+def rotate_plane_stiffness(q: np.ndarray, angle_rad: float) -> np.ndarray:
+    """Qbar (3, 3) [Pa] in planform axes of a plane-stress stiffness q (3, 3) given in material
+    axes whose 1-axis lies at angle_rad from +x towards +y (Jones Eq. 2.84)."""
     c, s = math.cos(angle_rad), math.sin(angle_rad)
     c2, s2, cs = c * c, s * s, c * s
     # stress transformation T (Jones Eq. 2.77) and Reuter's matrix for engineering shear
     t = np.array([[c2, s2, 2 * cs], [s2, c2, -2 * cs], [-cs, cs, c2 - s2]])
     r = np.diag([1.0, 1.0, 2.0])
-    q = np.array([[q11, q12, 0.0], [q12, q22, 0.0], [0.0, 0.0, q66]])
+    q = np.asarray(q, dtype=float)
     ti = np.linalg.inv(t)
     qbar = ti @ q @ r @ t @ np.linalg.inv(r)
     return 0.5 * (qbar + qbar.T)
