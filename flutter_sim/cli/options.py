@@ -25,7 +25,9 @@ def resolve_basis(args, cfg) -> str:
     so neither the nominal nor the FM basis exists)."""
     if args.basis is not None:
         return args.basis
-    return "direct" if cfg.support.kind == "clamped" else args._basis_default
+    if cfg.support.kind == "clamped" or cfg.structure_source == "mode_table":
+        return "direct"  # a mode table is its own (direct) basis
+    return args._basis_default
 
 
 def add_speed_max(p: argparse.ArgumentParser, default: float, what: str) -> None:

@@ -208,6 +208,8 @@ class SimNode(Node):
         self.fin_path = Path(self.p["fin_config"] or default_fin_config_path())
         self.fin_cfg = load_fin_config(self.fin_path)
         basis = self.p["basis"]
+        if self.fin_cfg.structure_source == "mode_table":  # the table's modes are the basis
+            basis = "direct"
         if self.fin_cfg.support.kind == "clamped":  # no pitch DOF: only the direct basis exists
             basis = "direct"
             self.get_logger().warning("clamped root in the fin config: no pitch DOF, no freeplay; "

@@ -306,7 +306,12 @@ def build_fin_model(cfg: FinConfig, shear_points: int = 2) -> FinModel:
     support's ends hinge_x -+ segment_half_width, which then lie on element edges.
     shear_points: Gauss points per direction for transverse shear (2: selective, the default;
     3: full integration, only for locking studies). Transverse shear uses material G.
+    A config with a ``structure`` section (a Nastran deck) is built by structure/source.py.
     """
+    if cfg.structure is not None:
+        from flutter_sim.structure.source import structure_fin_model
+
+        return structure_fin_model(cfg)
     check_structure_fits(cfg.mesh.chordwise_elements, cfg.mesh.spanwise_elements)
     sup = cfg.support
     shaft = (sup.hinge_x_m - sup.segment_half_width_m, sup.hinge_x_m + sup.segment_half_width_m)

@@ -19,8 +19,8 @@ from flutter_sim.aero.chain import aero_chain_with_gust, mach_tables
 from flutter_sim.config import FinConfig, config_digest
 from flutter_sim.dynamics.model import AeroelasticModel
 from flutter_sim.dynamics.sensors import sensor_rows
-from flutter_sim.structure.fin import build_fin_model
-from flutter_sim.structure.modes import BASIS_NAMES, modal_basis
+from flutter_sim.structure.modes import BASIS_NAMES
+from flutter_sim.structure.source import structure_and_basis
 
 __all__ = ["build_aeroelastic_model"]
 
@@ -39,9 +39,8 @@ def build_aeroelastic_model(cfg: FinConfig, basis: str = "fm", cache_dir=None,
     if basis not in BASIS_NAMES:
         raise ValueError(f"basis {basis!r} is not one of {', '.join(BASIS_NAMES)}")
     n = cfg.modes.count if n_modes is None else int(n_modes)
-    fin = build_fin_model(cfg)
-    modes = modal_basis(fin, basis, n, fm_factor=cfg.fictitious_mass.factor,
-                        fm_reference=cfg.fictitious_mass.reference)
+    # the one branch point of the structure: plate, Nastran deck or mode table (structure/source.py)
+    fin, modes = structure_and_basis(cfg, basis, n)
     table, sound, mach = None, None, 0.0
     if cfg.aero.matched:
         # matched Mach: the tables at aero.mach_table; the model starts at the lowest Mach number;
