@@ -205,10 +205,22 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
     bdf = bdf_module()
     model = bdf.BDF(debug=None)
     model.log.level = "error"
-    try:
-        model.read_bdf(str(path), xref=False, punch=not has_bulk)
-    except Exception as exc:  # pyNastran raises many types; its message names the card
-        raise DeckError(f"{path}: pyNastran cannot read the deck: {exc}") from None
+    import tempfile
+
+    # pyNastran reads the bulk data on its own (punch mode), whatever the executive and case
+    # control above BEGIN BULK look like: the fin model needs only the bulk data
+    text = path.read_text(encoding="latin-1").splitlines(keepends=True)
+    if has_bulk:
+        k = next(i for i, ln in enumerate(text) if ln.strip().upper().replace(",", " ")
+                 .startswith("BEGIN BULK"))
+        text = text[k + 1:]
+    with tempfile.TemporaryDirectory() as tmp:
+        bulk = Path(tmp) / "bulk.pch"
+        bulk.write_text("".join(text), encoding="latin-1")
+        try:
+            model.read_bdf(str(bulk), xref=False, punch=True)
+        except Exception as exc:  # pyNastran raises many types; its message names the card
+            raise DeckError(f"{path}: pyNastran cannot read the deck: {exc}") from None
 
     # --- grids -------------------------------------------------------------------------
     if not model.nodes:
@@ -226,7 +238,7 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
     tol = planar_tolerance * size
     if off.max() > tol:
         j = int(np.argmax(off))
-        raise DeckError(f"{where('GRID', gids[j])}: z = {xyz[j, 2]!r} m is {off[j]:.3g} m off "
+        raise DeckError(f"{where('GRID', gids[j])}: z = {float(xyz[j, 2])!r} m is {off[j]:.3g} m off "
                         f"the fin's plane z = {z0:.6g} m (tolerance {tol:.3g} m): the plate "
                         f"model is flat")
 
@@ -285,11 +297,14 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
     extra_nodes: list[np.ndarray] = []
     midside: dict[tuple[int, int], int] = {}
 
+    def coord(i: int) -> np.ndarray:
+        return nodes[i] if i < len(gids) else extra_nodes[i - len(gids)]
+
     def mid(a: int, b: int) -> int:
         key = (min(a, b), max(a, b))
         if key not in midside:
             midside[key] = len(gids) + len(extra_nodes)
-            extra_nodes.append(0.5 * (nodes[a] + nodes[b]))
+            extra_nodes.append(0.5 * (coord(a) + coord(b)))
         return midside[key]
 
     def node_of(e, g) -> int:
@@ -297,29 +312,53 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
             raise DeckError(f"{where(e.type, e.eid)}: GRID {g} is not in the deck")
         return index[g]
 
-    conn, corner_t, pids, angles_spec = [], [], [], []
-    for e in plates:
-        nids = list(e.nodes)
-        if e.type == "CTRIA3":
-            c = [node_of(e, g) for g in nids[:3]]
-            el = [c[0], c[1], c[2], c[2], mid(c[0], c[1]), mid(c[1], c[2]), c[2], mid(c[2], c[0])]
-            ts = [e.T1, e.T2, e.T3, e.T3]
-        else:
-            c = [node_of(e, g) for g in nids[:4]]
-            if e.type == "CQUAD8":
-                ms = [node_of(e, g) if g not in (None, 0) else None for g in nids[4:8]]
-            else:
-                ms = [None] * 4
-            edges = [(c[0], c[1]), (c[1], c[2]), (c[2], c[3]), (c[3], c[0])]
-            ms = [m if m is not None else mid(*ed) for m, ed in zip(ms, edges)]
-            el = c + ms
-            ts = [e.T1, e.T2, e.T3, e.T4]
-        if e.pid not in model.properties:
-            raise DeckError(f"{where(e.type, e.eid)}: property {e.pid} is not in the deck")
+    # a deck with triangles: every element is cut into quadrilaterals through its edge midpoints
+    # and centroid (3 per CTRIA3, 4 per CQUAD4), so that all edges are halved alike and the mesh
+    # stays conforming; a collapsed 8-node quadrilateral locks (56 % stiff on a plate, measured)
+    split = any(e.type == "CTRIA3" for e in plates)
+    if split and any(e.type == "CQUAD8" for e in plates):
+        e = next(e for e in plates if e.type == "CTRIA3")
+        raise DeckError(f"{where(e.type, e.eid)}: CTRIA3 with CQUAD8 in one deck is not "
+                        f"supported (use CQUAD8 throughout, or CQUAD4 with CTRIA3)")
+    conn, corner_t, pids, angles_spec, owners, directions = [], [], [], [], [], []
+
+    def add(el, ts, k, e, direction):
         conn.append(el)
         corner_t.append(ts)
         pids.append(e.pid)
         angles_spec.append(e.theta_mcid)
+        owners.append(k)
+        directions.append(direction)
+
+    for k, e in enumerate(plates):
+        nids = list(e.nodes)
+        if e.pid not in model.properties:
+            raise DeckError(f"{where(e.type, e.eid)}: property {e.pid} is not in the deck")
+        nc = 3 if e.type == "CTRIA3" else 4
+        c = [node_of(e, g) for g in nids[:nc]]
+        ts = [e.T1, e.T2, e.T3] + ([e.T4] if nc == 4 else [])
+        direction = (c[0], c[1])
+        if split:
+            t_prop = getattr(model.properties[e.pid], "t", None)
+            tv = [float(t if t not in (None, -1.0) and (t is None or t >= 0) else
+                        (t_prop if t_prop is not None else float("nan"))) for t in ts]
+            centre = len(gids) + len(extra_nodes)
+            extra_nodes.append(np.mean([coord(i) for i in c], axis=0))
+            tc = float(np.mean(tv))
+            for i in range(nc):
+                a_, b_, z_ = c[i], c[(i + 1) % nc], c[i - 1]
+                q = [a_, mid(a_, b_), centre, mid(z_, a_)]
+                el = q + [mid(q[0], q[1]), mid(q[1], q[2]), mid(q[2], q[3]), mid(q[3], q[0])]
+                add(el, [tv[i], 0.5 * (tv[i] + tv[(i + 1) % nc]), tc, 0.5 * (tv[i] + tv[i - 1])],
+                    k, e, direction)
+            continue
+        if e.type == "CQUAD8":
+            ms = [node_of(e, g) if g not in (None, 0) else None for g in nids[4:8]]
+        else:
+            ms = [None] * 4
+        edges = [(c[0], c[1]), (c[1], c[2]), (c[2], c[3]), (c[3], c[0])]
+        ms = [m if m is not None else mid(*ed) for m, ed in zip(ms, edges)]
+        add(c + ms, ts, k, e, direction)
     all_nodes = np.vstack([nodes] + ([np.array(extra_nodes)] if extra_nodes else []))
     conn = np.array(conn, dtype=int)
     # counter-clockwise seen from +z: a clockwise element is renumbered (1,4,3,2 | 8,7,6,5)
@@ -346,11 +385,11 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
             if spec == 0:
                 return 0.0
             if spec not in model.coords:
-                raise DeckError(f"{where(plates[el].type, plates[el].eid)}: MCID {spec} is not "
+                raise DeckError(f"{where(plates[owners[el]].type, plates[owners[el]].eid)}: MCID {spec} is not "
                                 f"in the deck")
             cs = model.coords[spec]
             if cs.type != "CORD2R":
-                raise DeckError(f"{where(plates[el].type, plates[el].eid)}: MCID {spec} is a "
+                raise DeckError(f"{where(plates[owners[el]].type, plates[owners[el]].eid)}: MCID {spec} is a "
                                 f"{cs.type}; only CORD2R is supported")
             o, zp, xz = (np.asarray(v, float) for v in (cs.e1, cs.e2, cs.e3))
             k = (zp - o) / np.linalg.norm(zp - o)
@@ -358,7 +397,7 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
                 raise DeckError(f"{where('CORD2R', spec)}: its z-axis is not normal to the fin")
             ax = (xz - o) - k * float(np.dot(xz - o, k))
             return math.atan2(ax[1], ax[0])
-        corners = all_nodes[conn[el, :2]]
+        corners = all_nodes[list(directions[el])]
         d = corners[1] - corners[0]
         return math.atan2(d[1], d[0]) + math.radians(float(spec or 0.0))
 
@@ -392,14 +431,15 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
     def rho(mat) -> float:
         return float(mat.rho or 0.0) * density_f
 
-    n_el = len(plates)
+    n_el = len(conn)
     dmat = np.empty((n_el, 3, 3))
     cmat = np.empty((n_el, 2, 2))
     dens = np.empty(n_el)
     kshear = np.empty(n_el)
     nsm = np.zeros(n_el)
     h_el = np.empty((n_el, 8))
-    for i, e in enumerate(plates):
+    for i in range(n_el):
+        e = plates[owners[i]]
         prop = model.properties[e.pid]
         pw = where(prop.type, prop.pid)
         ew = where(e.type, e.eid)
@@ -482,7 +522,7 @@ def read_fin_deck(path: str | Path, planar_tolerance: float = 1e-6) -> FinDeck:
                 shear_stiffness=cmat[i0])
         except ValueError as exc:
             m = re.match(r"plate element (\d+)", str(exc))
-            e = plates[sel[int(m.group(1))]] if m else plates[i0]
+            e = plates[owners[sel[int(m.group(1))]]] if m else plates[owners[i0]]
             raise DeckError(f"{where(e.type, e.eid)}: {exc}") from None
         if dens[i0] <= 0.0:
             me = np.zeros_like(me)

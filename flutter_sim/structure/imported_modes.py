@@ -337,7 +337,7 @@ def imported_structure(cfg: config.FinConfig, n_modes: int | None = None):
     off = np.abs(xyz[:, 2] - z0)
     if off.max() > st.planar_tolerance * size:
         j = int(np.argmax(off))
-        raise ModeTableError(f"{table.path}: point {table.point_ids[j]}: z = {xyz[j, 2]!r} m is "
+        raise ModeTableError(f"{table.path}: point {table.point_ids[j]}: z = {float(xyz[j, 2])!r} m is "
                              f"{off[j]:.3g} m off the plane z = {z0:.6g} m (tolerance "
                              f"{st.planar_tolerance * size:.3g} m)")
     hinged = table.pitch_rad is not None
