@@ -17,6 +17,7 @@ export FLUTTER_SIM_CACHE ?= $(CURDIR)/.cache/aero
 ROS_WHEELS := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-std-msgs ros-jazzy-sensor-msgs \
 	ros-jazzy-diagnostic-msgs ros-jazzy-std-srvs ros-jazzy-rosgraph-msgs ros-jazzy-rcl-interfaces
 DEV_DEPS := pytest rosbags colcon-common-extensions websockets
+NASTRAN_DEPS := pyNastran==1.4.1 cpylog docopt-ng colorama
 # Foxglove's own MCAP/ROS 2 readers for the tests (Node.js; pinned in tests/foxglove/package-lock.json)
 FOXGLOVE := tests/foxglove/node_modules/.package-lock.json
 
@@ -35,6 +36,8 @@ $(STAMP): setup.py package.xml
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q $(ROS_WHEELS) $(DEV_DEPS)
 	$(PY) -m pip install -q -e .
+	# pyNastran (Nastran decks, OP2) without its numpy < 2 pin (setup.py extras "nastran")
+	$(PY) -m pip install -q --no-deps $(NASTRAN_DEPS)
 	# one short run compiles the integrator's numba kernels and fills the aero cache, so the
 	# node's first start is fast
 	$(VENV)/bin/flutter-sim simulate --airspeed 130 --freeplay-deg 0.005 --duration 0.05 --json > /dev/null

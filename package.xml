@@ -32,7 +32,9 @@
   <exec_depend>mcap-ros2-support</exec_depend>
   <!-- No rosdep keys for these (none found in rosdistro's rosdep/python.yaml): install them
        with pip, as setup.py's install_requires lists them: panelaero==2025.8, mcap, zstandard
-       and lz4 (MCAP chunk compression), dask[distributed], threadpoolctl, foxglove-sdk. -->
+       and lz4 (MCAP chunk compression), dask[distributed], threadpoolctl, foxglove-sdk.
+       pyNastran (Nastran decks): pip install --no-deps pyNastran==1.4.1 cpylog docopt-ng
+       colorama (its numpy < 2 pin would downgrade numpy; it runs on numpy 2). -->
 
   <test_depend>python3-pytest</test_depend>
 

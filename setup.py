@@ -59,6 +59,11 @@ setup(
         "dask[distributed]",
         "numba>=0.68.1",
     ],
+    # Nastran decks and OP2 files (structure/bdf.py, imported_modes.py). Not in install_requires:
+    # pyNastran 1.4.1, the newest release, declares numpy < 2, and pip would downgrade numpy
+    # to 1.26 for it; it runs on numpy 2 (structure/nastran.py), so install it without its pins:
+    #   pip install --no-deps pyNastran==1.4.1 cpylog docopt-ng colorama   (the Makefile does)
+    extras_require={"nastran": ["pyNastran==1.4.1", "cpylog", "docopt-ng", "colorama"]},
     cmdclass={"install": InstallAndPrecompile},
     zip_safe=True,
     maintainer="flutter_sim developers",
