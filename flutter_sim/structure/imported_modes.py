@@ -229,10 +229,14 @@ def write_mode_table(path: str | Path, fin, basis, points_xy: np.ndarray | None 
 class SplinedStructure:
     """The structure of a mode table, as the aero chain and the sensors see a FinModel.
 
-    nodes (P, 2) [m] the table's points (in the plane, shifted to the config's root leading
-    edge); elements (0, 8): none; full vector 3 P: [w, theta_x, theta_y] per point;
-    point_interpolation: the infinite plate spline through the points (module docstring).
-    pitch_index None and no mass matrix: the modal model is the table's (table_basis).
+    nodes (P, 2) [m] the table's points; elements (0, 8): none; full vector 3 P:
+    [w, theta_x, theta_y] per point; point_interpolation: the infinite plate spline through
+    the points (module docstring). pitch_index None: the modal model is the table's
+    (table_basis), the pitch DOF its pitch row. transform (identity) and mass: only for
+    projecting an initial field on the modes (AeroelasticModel.rigid_pitch_coordinates):
+    mass = pinv(Phi)^T diag(m) pinv(Phi), the one matrix with Phi^T mass Phi = diag(m) that
+    lives in the modes' span, makes that projection the least-squares fit of the field at
+    the points (a table has no mass matrix of its own).
     """
 
     nodes: np.ndarray
@@ -246,10 +250,23 @@ class SplinedStructure:
     support_nodes: np.ndarray | None = None
     pitch_index: None = None
     mesh: None = None
+    transform: object = None
+    mass: np.ndarray | None = None
 
     @property
     def n_full(self) -> int:
         return 3 * len(self.nodes)
+
+    def rigid_field(self, alpha: float) -> np.ndarray:
+        """Full vector (3 P,) of a rigid pitch alpha [rad] about the hinge line (w = -(x - x_h)
+        alpha, theta_x = -alpha): the initial field of the simulations."""
+        u = np.zeros((len(self.nodes), 3))
+        u[:, 0] = -(self.nodes[:, 0] - self.hinge_x) * alpha
+        u[:, 1] = -alpha
+        return u.ravel()
+
+    def rigid_pitch(self, alpha: float) -> np.ndarray:
+        return self.rigid_field(alpha)
 
     def _spline(self):
         return RBFInterpolator(self.nodes, np.eye(len(self.nodes)), kernel="thin_plate_spline",
@@ -357,4 +374,10 @@ def imported_structure(cfg: config.FinConfig, n_modes: int | None = None):
         support_kind=cfg.support.kind)
     basis = table_basis(table, structure, structure.k_alpha,
                         cfg.modes.count if n_modes is None else n_modes)
+    import dataclasses
+    import scipy.sparse as sp
+
+    pinv = np.linalg.pinv(basis.shapes_full)  # (N, 3P)
+    structure = dataclasses.replace(structure, transform=sp.identity(structure.n_full, format="csr"),
+                                    mass=pinv.T @ basis.generalized_mass @ pinv)
     return structure, basis
