@@ -35,7 +35,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def paper_column(basis: str, k_alpha: float, cfg) -> tuple[float, ...] | None:
     """Table 1's column for this case, or None when the paper has none (other k_alpha, mesh,
-    or support)."""
+    or support; a deck's fin)."""
+    if cfg.mesh is None:
+        return None
     if (cfg.mesh.chordwise_elements, cfg.mesh.spanwise_elements) != (4, 4):
         return None
     if cfg.support.kind != "point":
@@ -78,7 +80,8 @@ def run(args) -> int:
             "k_alpha": float(k_alpha),
             "frequencies_hz": freqs,
             "source_frequencies_hz": [float(f) for f in basis.source_frequencies_hz],
-            "mesh": [cfg.mesh.chordwise_elements, cfg.mesh.spanwise_elements],
+            "mesh": ([cfg.mesh.chordwise_elements, cfg.mesh.spanwise_elements]
+                     if cfg.mesh is not None else None),
             "support": cfg.support.kind,
             "dof": {"full": fin.n_full, "reduced": fin.n_reduced},
             "fin_mass_kg": fin.total_mass,
@@ -91,8 +94,9 @@ def run(args) -> int:
         print(json.dumps(out, indent=2))
         return 0
 
-    nx, ny = cfg.mesh.chordwise_elements, cfg.mesh.spanwise_elements
-    print(f"fin modes: basis {args.basis}, k_alpha = {k_alpha:g} N m/rad, {nx}x{ny} mesh, "
+    mesh = (f"{cfg.mesh.chordwise_elements}x{cfg.mesh.spanwise_elements} mesh" if cfg.mesh
+            is not None else f"deck {cfg.structure.path} ({len(fin.elements)} elements)")
+    print(f"fin modes: basis {args.basis}, k_alpha = {k_alpha:g} N m/rad, {mesh}, "
           f"{cfg.support.kind} support, {fin.n_reduced} DOF, mass {1e3 * fin.total_mass:.1f} g")
     if paper is None:
         print(f"{'mode':>4} {'f Hz':>12}")
