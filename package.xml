@@ -33,8 +33,9 @@
   <!-- No rosdep keys for these (none found in rosdistro's rosdep/python.yaml): install them
        with pip, as setup.py's install_requires lists them: panelaero==2025.8, mcap, zstandard
        and lz4 (MCAP chunk compression), dask[distributed], threadpoolctl, foxglove-sdk.
-       pyNastran (Nastran decks): pip install --no-deps pyNastran==1.4.1 cpylog docopt-ng
-       colorama (its numpy < 2 pin would downgrade numpy; it runs on numpy 2). -->
+       pyNastran (Nastran decks, setup.py extras "nastran"): install it without its
+       dependencies (pip's no-deps option) with cpylog, docopt-ng and colorama, as the Makefile
+       does: its numpy < 2 pin would downgrade numpy, and it runs on numpy 2. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -39,6 +39,10 @@ def _normal(name: str) -> str:
 def test_every_imported_module_is_declared():
     setup = (REPO / "setup.py").read_text()
     block = re.search(r"install_requires=\[(.*?)\n\s*\],", setup, re.S).group(1)
+    # extras count as declared: pyNastran is one (setup.py: its numpy < 2 pin keeps it out of
+    # install_requires, and the Makefile installs it without its dependencies)
+    extras = re.search(r"extras_require=\{(.*?)\},", setup, re.S)
+    block += extras.group(1) if extras else ""
     required = {_normal(re.split(r"[<>=\[ ]", r)[0]) for r in re.findall(r'"([^"]+)"', block)}
     pkg = ElementTree.parse(REPO / "package.xml").getroot()
     ros_deps = {e.text for e in pkg.findall("exec_depend")}
