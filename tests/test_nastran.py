@@ -206,3 +206,49 @@ def test_bad_mode_table_and_config_exit_2(tmp_path, capsys):
     rc = main(["flutter", "--config", str(cfg)])
     err = capsys.readouterr().err
     assert rc == 2 and "material: does not apply with structure.source 'mode_table'" in err, err
+
+
+@pytest.mark.parametrize("changes", [
+    {"support.kind": "segment"},
+    {"support.kind": "clamped"},
+    {"material": {"kind": "orthotropic", "e1_pa": 3.1511e+9, "e2_pa": 0.4162e+9,
+                  "g12_pa": 0.4392e+9, "g13_pa": 0.3e+9, "g23_pa": 0.2e+9, "nu12": 0.31,
+                  "axis_angle_deg": 46.85, "density_kg_m3": 381.98}},
+], ids=["segment-RBE2", "clamped-SPC1", "MAT8-CORD2R"])
+def test_round_trip_of_other_fins(tmp_path, changes):
+    """Segment support (RBE2 with several dependents), clamped root (SPC1 345) and an
+    orthotropic lamina at an angle (MAT8 with a CORD2R as MCID): the deck gives the plate's
+    frequencies within 1e-6."""
+    from flutter_sim.structure.bdf import read_fin_deck, write_fin_deck
+    from flutter_sim.structure.fin import build_fin_model
+    from flutter_sim.structure.modes import natural_frequencies_hz
+
+    cfg = load_fin_config().replace(**changes)
+    fin = build_fin_model(cfg)
+    deck = read_fin_deck(write_fin_deck(cfg, tmp_path / "fin.bdf"))
+    assert deck.fin.support_kind == fin.support_kind
+    assert deck.fin.total_mass == pytest.approx(fin.total_mass, rel=1e-9)
+    f0 = natural_frequencies_hz(fin)
+    f1 = natural_frequencies_hz(deck.fin, k_alpha=fin.k_alpha if fin.pitch_index is not None
+                                else 0.0)
+    assert np.all(np.abs(f1 / f0 - 1) < 1e-6), (f0, f1)
+
+
+def test_pcomp_nsm_and_conm2(tmp_path):
+    """A PCOMP of two MAT1 plies of half the thickness is the PSHELL plate (same D, shear,
+    density); PSHELL NSM and a CONM2 add their mass: total mass rho h A + nsm A + m."""
+    from flutter_sim.structure.bdf import read_fin_deck
+    from flutter_sim.structure.modes import natural_frequencies_hz
+
+    base = read_fin_deck(_ss_plate_deck(tmp_path / "a.bdf"))
+    text = (tmp_path / "a.bdf").read_text()
+    lam = text.replace("PSHELL,1,1,0.004,1,,1", "PCOMP,1\n,1,0.002,0.0,,1,0.002,0.0")
+    (tmp_path / "b.bdf").write_text(lam)
+    comp = read_fin_deck(tmp_path / "b.bdf")
+    fa, fb = natural_frequencies_hz(base.fin, n_modes=4), natural_frequencies_hz(comp.fin, n_modes=4)
+    assert np.allclose(fb, fa, rtol=1e-9)
+    heavy = text.replace("PSHELL,1,1,0.004,1,,1", "PSHELL,1,1,0.004,1,,1,,1.5").replace(
+        "ENDDATA", "CONM2,500,50,,0.25\nENDDATA")
+    (tmp_path / "c.bdf").write_text(heavy)
+    m = read_fin_deck(tmp_path / "c.bdf").fin.total_mass
+    assert m == pytest.approx(RHO * 0.004 * 0.24 + 1.5 * 0.24 + 0.25, rel=1e-9)

@@ -114,7 +114,7 @@ def scan_deck(path: str | Path) -> tuple[list[CardLine], str | None, bool]:
             if head.startswith("BEGIN BULK") or head.startswith("BEGIN,BULK"):
                 in_bulk = True
             continue
-        if line[0] in "+*" or (not line[:8].strip() and "," not in line[:8]):
+        if line[0] in "+*," or (not line[:8].strip() and "," not in line[:8]):
             continue  # a continuation
         if "," in line[:10]:
             fields = [f.strip() for f in line.split(",")]
