@@ -252,3 +252,26 @@ def test_pcomp_nsm_and_conm2(tmp_path):
     (tmp_path / "c.bdf").write_text(heavy)
     m = read_fin_deck(tmp_path / "c.bdf").fin.total_mass
     assert m == pytest.approx(RHO * 0.004 * 0.24 + 1.5 * 0.24 + 0.25, rel=1e-9)
+
+
+def test_imported_modes_simulate_like_the_fin(tmp_path):
+    """Time simulation with root freeplay: the default fin's own direct basis and the same modes
+    imported from the table, from rest under a held hinge moment of 0.3 N m at 120 m/s (gap
+    0.05 deg): the pitch histories agree within 1 % of their peak (the spline moves flutter by
+    0.05 %)."""
+    from flutter_sim.dynamics.nonlinearity import Freeplay
+    from flutter_sim.dynamics.simulator import FlightCondition, Simulator
+    from flutter_sim.system import build_aeroelastic_model
+
+    table = tmp_path / "modes.csv"
+    assert main(["bdf", "modes-table", "--out", str(table)]) == 0
+    runs = []
+    for cfg in (load_fin_config(), load_fin_config(_table_config(tmp_path, table))):
+        model = build_aeroelastic_model(cfg, "direct", cache_dir=tmp_path / "c")
+        sim = Simulator(model, FlightCondition(120.0, 1.225), Freeplay(120.0, np.deg2rad(0.05)),
+                        2000.0, 0.0, None, 0.5)
+        sim.set_hinge_disturbance(0.3)
+        runs.append(sim.advance(800).pitch_rad)
+    peak = np.max(np.abs(runs[0]))
+    assert peak > np.deg2rad(0.05)  # through the gap onto the spring
+    assert np.max(np.abs(runs[1] - runs[0])) < 0.01 * peak
