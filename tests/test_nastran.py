@@ -275,3 +275,39 @@ def test_imported_modes_simulate_like_the_fin(tmp_path):
     peak = np.max(np.abs(runs[0]))
     assert peak > np.deg2rad(0.05)  # through the gap onto the spring
     assert np.max(np.abs(runs[1] - runs[0])) < 0.01 * peak
+
+
+def test_agard445_on_the_gvt_mode_table():
+    """config/agard445_6_gvt.yaml (the plate's mode shapes with Yates's measured 9.60, 38.10,
+    50.70, 98.50 Hz, through the mode table and the spline) at M = 0.499: the same p-k flutter
+    point as the measured frequencies put directly on the plate's own shapes and GAF (within
+    0.5 %: the spline's share), the flutter speed within 2 % of the measured 172.5 m/s (Yates
+    1987), and a frequency ratio above the plate's: its reference (first torsion) falls from the
+    plate's 39.8 Hz to 38.10 Hz while the bending-torsion flutter frequency falls less."""
+    from flutter_sim.analysis.agard445 import EXPERIMENT, MEASURED_FREQUENCIES_HZ
+    from flutter_sim.analysis.flutter import linear_flutter, pk_flutter
+    from flutter_sim.system import build_aeroelastic_model
+
+    repo = Path(__file__).resolve().parents[1]
+    p = EXPERIMENT[0]
+    speeds = np.arange(50.0, 700.0, 2.5)
+    plate_cfg = load_fin_config(repo / "config" / "agard445_6.yaml").replace(**{"aero.mach": p.mach})
+    gvt_cfg = load_fin_config(repo / "config" / "agard445_6_gvt.yaml").replace(
+        **{"aero.mach": p.mach})
+    plate = build_aeroelastic_model(plate_cfg, "direct")
+    gvt = build_aeroelastic_model(gvt_cfg, "direct")
+    assert np.allclose(gvt.basis.frequencies_hz, MEASURED_FREQUENCIES_HZ, rtol=1e-12)
+    m = np.asarray(plate.basis.generalized_mass)
+    k = np.diag(np.diag(m) * (2 * np.pi * np.array(MEASURED_FREQUENCIES_HZ)) ** 2)
+    g = plate.gaf
+    direct = pk_flutter(m, k, g.reduced_frequencies, g.matrices, g.reference_half_chord_m,
+                        p.density_kg_m3, airspeeds=speeds)
+    r = linear_flutter(gvt, "pk", air_density_kg_m3=p.density_kg_m3, airspeeds=speeds)
+    rp = linear_flutter(plate, "pk", air_density_kg_m3=p.density_kg_m3, airspeeds=speeds)
+    assert abs(r.speed_m_s / direct.speed_m_s - 1) < 0.005, (r.speed_m_s, direct.speed_m_s)
+    assert abs(r.frequency_hz / direct.frequency_hz - 1) < 0.005
+    assert abs(r.speed_m_s / p.speed_m_s - 1) < 0.02, r.speed_m_s
+    ratio_gvt = r.frequency_hz / MEASURED_FREQUENCIES_HZ[1]
+    ratio_plate = rp.frequency_hz / plate.basis.frequencies_hz[1]
+    assert ratio_gvt > ratio_plate
+    assert rp.frequency_hz / r.frequency_hz < plate.basis.frequencies_hz[1] / MEASURED_FREQUENCIES_HZ[1]
