@@ -32,7 +32,7 @@ from flutter_sim.dynamics.gusts import TURBULENCE_MODELS
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser("simulate", help="time response with root freeplay (Eqs. 12, 18)",
                               description=__doc__)
-    p.add_argument("--airspeed", type=float, required=True, metavar="U", help="airspeed [m/s]")
+    p.add_argument("--airspeed", type=float, metavar="U", help="airspeed [m/s] (required unless --test-card)")
     p.add_argument("--freeplay-deg", type=float, default=0.0, metavar="S",
                    help="freeplay half-gap s [deg] (default 0: linear hinge)")
     p.add_argument("--preload-deg", type=float, default=0.0, metavar="P",
@@ -87,6 +87,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="run.csv", help="write the samples as CSV")
     p.add_argument("--plot", metavar="run.png", help="pitch, tip displacement, phase portrait")
     p.add_argument("--json", action="store_true", help="print JSON")
+    from flutter_sim.cli import test_card
+
+    test_card.add_arguments(p)
     return p
 
 
@@ -194,6 +197,12 @@ def write_csv(path, block) -> str:
 
 
 def run(args) -> int:
+    if args.test_card or args.bag or args.monitor:   # a test card: flutter_sim/cli/test_card.py
+        from flutter_sim.cli import test_card
+
+        return test_card.run(args)
+    if args.airspeed is None:
+        raise ValueError("--airspeed U is required (or --test-card F)")
     from flutter_sim.config import load_fin_config
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, Simulator

@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 __all__ = ["Pole", "StabilisationDiagram", "ssi_cov", "output_covariances", "mac",
            "stable_modes", "ModeEstimate"]
@@ -114,7 +115,10 @@ def ssi_cov(y: np.ndarray, dt_s: float, block_rows: int, max_order: int, *,
     for a in range(p):
         for b in range(p):
             t[a * l:(a + 1) * l, b * l:(b + 1) * l] = r[p + a - b]
-    u, s, _ = np.linalg.svd(t)
+    # one BLAS thread: small matrices, and a multi-threaded BLAS on a busy 2-core machine
+    # spins (measured: 120 x 120 SVD 1 s instead of 5 ms beside the plant)
+    with threadpool_limits(1):
+        u, s, _ = np.linalg.svd(t)
     poles: list = []
     prev: list = []
     for n in range(2, int(max_order) + 1, 2):

@@ -352,3 +352,29 @@ def message_definition(type_name: str) -> str:
         out.append(f"{_SEPARATOR}\nMSG: {dep[0]}/{dep[1]}\n{text.rstrip(chr(10))}\n")
         stack.extend(reversed(_dependencies(dep[0], text)))
     return "".join(out)
+
+
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+STRING = "std_msgs/msg/String"
+
+
+def encode_diagnostic_array(stamp_ns: int, statuses: list) -> bytes:
+    """diagnostic_msgs/DiagnosticArray (header frame_id ''), statuses: (level 0-3, name,
+    message, hardware_id, [(key, value str), ...]) each; for writers without rclpy (the
+    offline test-card bag)."""
+    w = _Writer()
+    sec, nsec = split_stamp(np.array([stamp_ns]))
+    w.int32(int(sec[0]))
+    w.uint32(int(nsec[0]))
+    w.string("")
+    w.uint32(len(statuses))
+    for level, name, message, hardware_id, values in statuses:
+        w.buf += struct.pack("<B", int(level))
+        w.string(name)
+        w.string(message)
+        w.string(hardware_id)
+        w.uint32(len(values))
+        for k, v in values:
+            w.string(str(k))
+            w.string(str(v))
+    return bytes(w.buf)
