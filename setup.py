@@ -70,6 +70,7 @@ setup(
         "console_scripts": [
             "sim_node = flutter_sim.ros.node:main",
             "flutter-sim = flutter_sim.cli:main",
+            "flutter_monitor = flutter_sim.ros.monitor_node:main",
         ],
     },
 )

@@ -5,7 +5,7 @@ A card (YAML, top-level key ``test_card``) holds the flight condition common to 
 airspeed U [m/s], a dwell time [s] and an excitation: ``none``; ``turbulence`` (vertical
 turbulence: model von_karman|dryden, sigma_m_s sigma_w [m/s], length_m L_w [m]); or an
 actuator excitation ``chirp`` (amplitude_deg, f0_hz, f1_hz, duration_s), ``multisine``
-(amplitude_deg, frequencies_hz) or ``doublet`` (amplitude_deg, duration_s), with start_s
+(amplitude_deg, frequencies_hz: a list or a grid {from_hz, to_hz, step_hz}) or ``doublet`` (amplitude_deg, duration_s), with start_s
 measured from the point's start and an optional background turbulence under it.
 Points come as a list (``points``) or a ``sweep`` (from_m_s, to_m_s, step_m_s) over the
 ``defaults``; a key a point leaves out is taken from ``defaults``.
@@ -206,6 +206,16 @@ def _excitation(where: str, raw) -> PointExcitation:
             kw["duration_s"] = _num(f"{where}.duration_s", need("duration_s"), positive=True)
         else:
             fr = need("frequencies_hz")
+            if isinstance(fr, dict):   # a grid: {from_hz, to_hz, step_hz}
+                if set(fr) != {"from_hz", "to_hz", "step_hz"}:
+                    raise ValueError(f"{where}.frequencies_hz: a grid needs exactly from_hz, "
+                                     f"to_hz, step_hz, got {sorted(fr)}")
+                f0 = _num(f"{where}.frequencies_hz.from_hz", fr["from_hz"], positive=True)
+                f1 = _num(f"{where}.frequencies_hz.to_hz", fr["to_hz"], positive=True)
+                st = _num(f"{where}.frequencies_hz.step_hz", fr["step_hz"], positive=True)
+                if f1 < f0:
+                    raise ValueError(f"{where}.frequencies_hz.to_hz {f1!r} is below from_hz {f0!r}")
+                fr = [f0 + k * st for k in range(int(math.floor((f1 - f0) / st + 1e-9)) + 1)]
             if not isinstance(fr, list) or not fr:
                 raise ValueError(f"{where}.frequencies_hz: {fr!r} is not a non-empty list")
             kw["frequencies_hz"] = tuple(_num(f"{where}.frequencies_hz[{j}]", f, positive=True)

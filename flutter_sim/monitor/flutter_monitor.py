@@ -9,7 +9,9 @@ Pipeline (the same for ``flutter-sim monitor BAG`` and the ``flutter_monitor`` n
    ``settle_s`` after it are skipped (the step's transient).
 3. Every ``update_s`` of a point's data (from ``min_window_s`` on, the window growing up to
    ``max_window_s``): SSI-cov (monitor/ssi.py) on the window, channels scaled to unit
-   variance; modes from the stabilisation diagram. The critical mode is the least damped
+   variance; modes from the stabilisation diagram. At an excited point (the measured actuator
+   position moves) the critical mode comes from the input-output estimate instead
+   (monitor/frf.py: H1 over whole periods of the excitation, common-denominator fit). The critical mode is the least damped
    mode in the band at the first point, then the mode nearest in frequency to the previous
    point's critical mode (tracking); its partner for the ZW margin is tracked the same way
    (at the first point: the nearest mode below it). Uncertainty: the window is also cut into
@@ -52,6 +54,11 @@ class MonitorSettings:
     segments: int = 4
     airspeed_step_m_s: float = 0.5
     air_density_kg_m3: float = 1.225
+    #: input-output estimate at excited points: the excitation's period [s] (a multisine on
+    #: a 1 / io_period_s line grid), the fit band [Hz] and the fit order
+    io_period_s: float = 4.0
+    io_band_hz: tuple = (60.0, 170.0)
+    io_order: int = 4
     onset: OnsetSettings = field(default_factory=OnsetSettings)
 
 
@@ -114,6 +121,8 @@ class FlutterMonitor:
         self.i_ch = [idx["root_pitch.position"]] + [
             i for c, i in idx.items() if c.startswith("tip_accel/")
             and c.endswith(".linear_acceleration.z")]
+        # the measured actuator position delta last: the input of the input-output estimate
+        self.i_ch.append(idx["inputs.actuator_rad"])
         dt = float(np.median(np.diff(t))) if t.size > 1 else 5e-4
         self.fs = 1.0 / dt
         self.dec = max(1, int(round(self.fs / self.s.target_rate_hz)))
@@ -190,6 +199,7 @@ class FlutterMonitor:
         return y[-n_max:]
 
     def _modes(self, y):
+        y = y[:, :-1]
         sd = y.std(axis=0)
         sd[sd == 0] = 1.0
         d = ssi_cov(y / sd, 1.0 / self.fs_d, self.s.block_rows, self.s.max_order,
@@ -198,6 +208,13 @@ class FlutterMonitor:
 
     def _identify(self):
         """(f, f_sd, zeta, zeta_sd, f2, f2_sd, zeta2, zeta2_sd) of the current window."""
+        from threadpoolctl import threadpool_limits
+
+        # small matrices: one BLAS thread (a threaded BLAS spins on a busy 2-core machine)
+        with threadpool_limits(1):
+            return self._identify_window()
+
+    def _identify_window(self):
         y = self._window()
         lo, hi = self.s.critical_band_hz
         if y.shape[0] < 4 * self.s.block_rows:
@@ -211,6 +228,10 @@ class FlutterMonitor:
                  and m.damping_ratio > 0]
         partner = (_pick(modes, partner_target, lo, hi) if partner_target is not None else
                    (max(below, key=lambda m: m.frequency_hz) if below else None))
+        excited = float(np.abs(y[:, -1]).max()) > 0.0
+        io = self._io(y, crit.frequency_hz) if excited else None
+        if io is not None:
+            crit = io
         segs = np.array_split(y, self.s.segments)
         vals = []
         for seg in segs:
@@ -218,7 +239,8 @@ class FlutterMonitor:
                 ms = self._modes(seg)
             except ValueError:
                 continue
-            c = _pick(ms, crit.frequency_hz, lo, hi)
+            c = self._io(seg, crit.frequency_hz) if io is not None else _pick(
+                ms, crit.frequency_hz, lo, hi)
             p = _pick(ms, partner.frequency_hz, lo, hi) if partner is not None else None
             vals.append((c.frequency_hz if c else math.nan, c.damping_ratio if c else math.nan,
                          p.frequency_hz if p else math.nan, p.damping_ratio if p else math.nan))
@@ -234,6 +256,27 @@ class FlutterMonitor:
                 sd(2, partner.frequency_spread_hz) if partner else math.nan,
                 partner.damping_ratio if partner else math.nan,
                 sd(3, 0.3 * partner.damping_ratio) if partner else math.nan)
+
+    def _io(self, y, near_hz):
+        """The input-output estimate (monitor/frf.py) of the mode nearest near_hz, as a
+        ModeEstimate, or None."""
+        from flutter_sim.monitor.frf import io_modes
+        from flutter_sim.monitor.ssi import ModeEstimate
+
+        seg = self.s.io_period_s
+        if y.shape[0] < seg * self.fs_d:
+            return None
+        sd = y[:, :-1].std(axis=0)
+        sd[sd == 0] = 1.0
+        n = int(y.shape[0] // int(round(seg * self.fs_d)) * int(round(seg * self.fs_d)))
+        ms = io_modes(y[-n:, -1], y[-n:, :-1] / sd, self.fs_d, self.s.io_band_hz,
+                      order=self.s.io_order, segment_s=seg)
+        if not ms:
+            return None
+        f, z = min(ms, key=lambda m: abs(m[0] - near_hz))
+        if abs(f - near_hz) > 0.03 * near_hz or z <= 0.0:
+            return None
+        return ModeEstimate(f, z, 0.0, 0.0, 1, np.zeros(0))
 
     def _close_point(self) -> list:
         est = self._identify()

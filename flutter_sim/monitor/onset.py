@@ -2,15 +2,18 @@
 narrow-band oscillation.
 
 The band-passed root pitch is cut into frames of ``frame_s``; each frame's RMS is compared to a
-baseline, the median frame RMS over a trailing window (``baseline_s``, ending ``guard_s``
+baseline, a high percentile (``percentile``) of the frame RMS over a trailing window (``baseline_s``, ending ``guard_s``
 before the frame, so a growth does not raise its own baseline). The alarm rises when
 ``consecutive`` frames in a row exceed ``ratio`` x baseline and the last of them is narrow
 band (the share of the frame's power within +-``band_hz`` of its spectral peak exceeds
 ``narrowband_min``), and falls when the RMS has stayed below the threshold for ``clear_s``.
 
-Why 4 x the median: a damped mode in turbulence has a Rayleigh envelope, P(R > k median) =
-exp(-k^2 ln 2) = 1.5e-5 for k = 4, i.e. well under one false alarm per card of 10 points
-of 20 s at the longest envelope correlation time (1 / zeta omega = 0.7 s near flutter).
+Why 2 x the 95th percentile: a damped mode in turbulence has a Rayleigh envelope (RMS sigma),
+whose 95th percentile is 2.45 sigma, so the threshold is 4.9 sigma: P = exp(-4.9^2 / 2) =
+6e-6, well under one false alarm per card of 10 points of 20 s at the longest envelope
+correlation time (1 / zeta omega = 0.7 s near flutter). A percentile and not the median: a
+periodic excitation (a Schroeder multisine sweeps its band once per period) drives the
+resonance in short bursts, which the percentile takes into the baseline.
 """
 
 from __future__ import annotations
@@ -29,7 +32,8 @@ class OnsetSettings:
     frame_s: float = 0.05
     baseline_s: float = 4.0
     guard_s: float = 1.0
-    ratio: float = 4.0
+    ratio: float = 2.0
+    percentile: float = 95.0
     consecutive: int = 3
     narrowband_min: float = 0.5
     band_hz: float = 10.0
@@ -79,7 +83,9 @@ class OnsetDetector:
             self.buf, self.tbuf = self.buf[self.n_frame:], self.tbuf[self.n_frame:]
             rms = float(np.sqrt(np.mean((x - x.mean()) ** 2)))
             past = list(self.history)[:-self.n_guard] if self.n_guard else list(self.history)
-            base = float(np.median(past)) if len(past) >= 10 else math.nan
+            # no call before a full baseline (the start from rest is no reference)
+            full = len(self.history) == self.history.maxlen
+            base = float(np.percentile(past, self.s.percentile)) if full and past else math.nan
             high = math.isfinite(base) and rms > self.s.ratio * base
             self.above = self.above + 1 if high else 0
             if not self.alarm and self.above >= self.s.consecutive \

@@ -163,7 +163,7 @@ def format_table(score: dict) -> str:
             f"{'dz %':>6} {'ok':>4} {'U_f est':>8} {'interval':>17} {'U_f err %':>9} {'err/margin':>10}")
     lines = [head]
     for r in score["points"]:
-        if r.get("missing"):
+        if r.get("missing") or r.get("frequency_hz") is None or r.get("damping_ratio") is None:
             lines.append(f"{r['airspeed_m_s']:6.1f}  (no estimate)")
             continue
 
@@ -198,7 +198,7 @@ def plot_score(score: dict, path) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pts = [r for r in score["points"] if not r.get("missing")]
+    pts = [r for r in score["points"] if not r.get("missing") and r.get("damping_ratio") is not None]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
     if pts:
         u = np.array([r["airspeed_m_s"] for r in pts])
