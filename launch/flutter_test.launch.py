@@ -1,0 +1,52 @@
+"""A flutter test rehearsal: ``ros2 launch flutter_sim flutter_test.launch.py
+[test_card:=PATH] [record_dir:=runs] [estimates_dir:=runs/estimates]``
+
+Brings up the plant (sim_node flying the test card, recording its bag: sample_block,
+ground_truth, run_events with each point's start and end) and the reference flutter monitor
+(flutter_monitor: sample_block -> /flutter_monitor/estimates, recorded in a bag of its own).
+Afterwards grade the run with
+
+    flutter-sim score runs/<run bag> runs/estimates --plot score.png --json-out score.json
+
+The sim_node ``test_card`` parameter comes with the plant branch's card hook-up (see
+docs/monitor.md); the card's schedule API is flutter_sim.config.test_card.TestCard.schedule().
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+ARGUMENTS = [
+    ("test_card", PathJoinSubstitution([FindPackageShare("flutter_sim"), "config", "test_cards",
+                                        "default.yaml"]),
+     "test card YAML the plant flies"),
+    ("record_dir", "runs", "directory that receives the plant's bag"),
+    ("estimates_dir", "runs/estimates", "bag directory of the monitor's estimates"),
+    ("air_density", "1.225", "air density for the monitor's flutter margin [kg/m^3]"),
+]
+
+
+def generate_launch_description():
+    args = [DeclareLaunchArgument(name, default_value=default, description=text)
+            for name, default, text in ARGUMENTS]
+    plant = Node(
+        package="flutter_sim", executable="sim_node", name="sim_node", output="screen",
+        parameters=[{
+            "test_card": LaunchConfiguration("test_card"),
+            "record": True,
+            "record_dir": LaunchConfiguration("record_dir"),
+            "turbulence_model": "von_karman",
+        }],
+    )
+    monitor = Node(
+        package="flutter_sim", executable="flutter_monitor", name="flutter_monitor",
+        output="screen",
+        parameters=[{
+            "record_dir": LaunchConfiguration("estimates_dir"),
+            "air_density": ParameterValue(LaunchConfiguration("air_density"), value_type=float),
+        }],
+    )
+    return LaunchDescription([*args, plant, monitor])
