@@ -232,6 +232,8 @@ class FlutterMonitor:
         io = self._io(y, crit.frequency_hz) if excited else None
         if io is not None:
             crit = io
+            io_p = self._io(y, partner.frequency_hz, 0.08) if partner is not None else None
+            partner = io_p if io_p is not None else partner
         segs = np.array_split(y, self.s.segments)
         vals = []
         for seg in segs:
@@ -241,7 +243,10 @@ class FlutterMonitor:
                 continue
             c = self._io(seg, crit.frequency_hz) if io is not None else _pick(
                 ms, crit.frequency_hz, lo, hi)
-            p = _pick(ms, partner.frequency_hz, lo, hi) if partner is not None else None
+            p = None
+            if partner is not None:
+                p = (self._io(seg, partner.frequency_hz, 0.08) if io is not None else None) \
+                    or _pick(ms, partner.frequency_hz, lo, hi)
             vals.append((c.frequency_hz if c else math.nan, c.damping_ratio if c else math.nan,
                          p.frequency_hz if p else math.nan, p.damping_ratio if p else math.nan))
         v = np.array(vals, dtype=float).reshape(-1, 4)
@@ -257,7 +262,7 @@ class FlutterMonitor:
                 partner.damping_ratio if partner else math.nan,
                 sd(3, 0.3 * partner.damping_ratio) if partner else math.nan)
 
-    def _io(self, y, near_hz):
+    def _io(self, y, near_hz, tol=0.03):
         """The input-output estimate (monitor/frf.py) of the mode nearest near_hz, as a
         ModeEstimate, or None."""
         from flutter_sim.monitor.frf import io_modes
@@ -274,7 +279,7 @@ class FlutterMonitor:
         if not ms:
             return None
         f, z = min(ms, key=lambda m: abs(m[0] - near_hz))
-        if abs(f - near_hz) > 0.03 * near_hz or z <= 0.0:
+        if abs(f - near_hz) > tol * near_hz or z <= 0.0:
             return None
         return ModeEstimate(f, z, 0.0, 0.0, 1, np.zeros(0))
 

@@ -101,7 +101,8 @@ def _prediction(qf, samples_q, rho, n, level, method) -> FlutterPrediction:
     a = (1 - level) / 2
     lo = float(np.quantile(us, a)) if ok.mean() > a else math.nan
     # draws with no crossing are flutter 'beyond the fit': they widen the upper bound
-    hi = float(np.quantile(np.concatenate([us, np.full((~ok).sum(), np.inf)]), 1 - a))
+    miss = float((~ok).mean())
+    hi = math.inf if miss >= a else float(np.quantile(us, min(1.0, (1 - a) / (1 - miss))))
     speed = to_u(qf) if math.isfinite(qf) else float(np.median(us))
     return FlutterPrediction(speed, lo, hi, n, method)
 
