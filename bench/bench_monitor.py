@@ -38,7 +38,8 @@ def card_run(name, out, model):
     from flutter_sim.cli.test_card import record_card
     from flutter_sim.config.test_card import load_test_card
     from flutter_sim.monitor.flutter_monitor import FlutterMonitor, MonitorSettings
-    from flutter_sim.monitor.score import format_table, plot_score, read_run, score_run
+    from flutter_sim.bag.monitor_io import read_run
+    from flutter_sim.monitor.score import format_table, plot_score, score_run
 
     import shutil
     import tempfile

@@ -8,12 +8,11 @@
 - Test cards: the YAML schema (errors name the key), the schedule, the default card.
 """
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import linalg, signal
+from scipy import signal
 
 from flutter_sim.config.test_card import load_test_card, parse_test_card
 from flutter_sim.monitor.margin import flutter_margin, predict_zw

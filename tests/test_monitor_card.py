@@ -72,8 +72,8 @@ def test_default_card_estimates_and_prediction(default_bag, tmp_path):
 
 def test_wrong_monitor_is_reported(default_bag, tmp_path):
     from flutter_sim.bag.recorder import BagRecorder
-    from flutter_sim.monitor.estimates import ESTIMATES_TOPIC, encode_estimates
-    from flutter_sim.monitor.score import read_run
+    from flutter_sim.bag.monitor_io import encode_estimates
+    from flutter_sim.bag.monitor_io import read_run
     from flutter_sim.ros import messages as m
 
     rows = read_run([default_bag]).estimates

@@ -32,7 +32,8 @@ def monitor_bag(bag, density=None, out=None):
 
     from flutter_sim.bag.reader import read_mcap_metadata
     from flutter_sim.bag.repair import check_bag
-    from flutter_sim.monitor.estimates import ESTIMATES_TOPIC, encode_estimates
+    from flutter_sim.bag.monitor_io import encode_estimates
+    from flutter_sim.monitor.estimates import ESTIMATES_TOPIC
     from flutter_sim.monitor.flutter_monitor import FlutterMonitor, MonitorSettings
 
     path = check_bag(bag)

@@ -24,7 +24,8 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from flutter_sim.monitor.score import format_table, plot_score, read_run, score_run
+    from flutter_sim.bag.monitor_io import read_run
+    from flutter_sim.monitor.score import format_table, plot_score, score_run
 
     rec = read_run(args.bags, args.estimates)
     if not rec.points:

@@ -62,7 +62,8 @@ def record_card(model, card, bag_dir=None, monitor=None, progress=None) -> dict:
     """Fly ``card`` on ``model``; record to ``bag_dir`` (None: no bag); feed ``monitor`` (a
     FlutterMonitor or None). Returns a summary (points flown, diverged, estimates rows)."""
     from flutter_sim.analysis.flutter import ground_truth, state_space_flutter
-    from flutter_sim.monitor.estimates import ESTIMATES_TOPIC, encode_estimates
+    from flutter_sim.bag.monitor_io import encode_estimates
+    from flutter_sim.monitor.estimates import ESTIMATES_TOPIC
     from flutter_sim.ros import messages as m
     from flutter_sim.system.test_card import make_simulator, run_test_card, schedule_summary
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ESTIMATE_COLUMNS", "ESTIMATES_TOPIC", "encode_estimates", "decode_estimates"]
+__all__ = ["ESTIMATE_COLUMNS", "ESTIMATES_TOPIC", "estimates_table", "decode_estimates"]
 
 ESTIMATES_TOPIC = "/flutter_monitor/estimates"
 ESTIMATE_COLUMNS = ("stamp_s", "airspeed_m_s", "point", "frequency_hz", "frequency_sd_hz",
@@ -42,13 +42,12 @@ ESTIMATE_COLUMNS = ("stamp_s", "airspeed_m_s", "point", "frequency_hz", "frequen
                     "lco_alarm", "final")
 
 
-def encode_estimates(rows: list) -> bytes:
-    """CDR bytes of the Float64MultiArray of estimate rows (dicts over ESTIMATE_COLUMNS)."""
-    from flutter_sim.ros.messages import encode_float64_multiarray   # no rclpy in there
-
+def estimates_table(rows: list) -> tuple:
+    """(table (rows, columns), (dim[0] label, dim[1] label)) of estimate rows (dicts over
+    ESTIMATE_COLUMNS): what the Float64MultiArray carries."""
     table = np.array([[r.get(c, np.nan) for c in ESTIMATE_COLUMNS] for r in rows], dtype=float)
-    return encode_float64_multiarray(table.reshape(len(rows), len(ESTIMATE_COLUMNS)),
-                                     ("estimate", ",".join(ESTIMATE_COLUMNS)))
+    return (table.reshape(len(rows), len(ESTIMATE_COLUMNS)),
+            ("estimate", ",".join(ESTIMATE_COLUMNS)))
 
 
 def decode_estimates(data: np.ndarray, column_label: str) -> list:

@@ -1,7 +1,8 @@
 """Grade a flutter monitor's estimates (monitor/estimates.py convention) against the recorded
 ground truth of a test-card run.
 
-Inputs, read from one or more bags (a monitor may record its estimates in a bag of its own):
+Inputs (a RunRecord; flutter_sim/bag/monitor_io.read_run fills it from one or more bags: a
+monitor may record its estimates in a bag of its own):
 ``run_events`` (point_start / point_end: each test point's interval in ROS time),
 ``ground_truth`` (DiagnosticArray key/values of analysis.flutter.GroundTruth), and the
 estimates topic.
@@ -23,14 +24,13 @@ point).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_run", "score_run", "RunRecord", "F_TOL", "ZETA_TOL_REL", "ZETA_TOL_ABS"]
+__all__ = ["score_run", "RunRecord", "format_table", "plot_score", "F_TOL", "ZETA_TOL_REL",
+           "ZETA_TOL_ABS"]
 
 F_TOL = 0.01            # acceptance: frequency within 1 %
 ZETA_TOL_REL = 0.20     # damping within 20 % ...
@@ -44,48 +44,6 @@ class RunRecord:
     truths: list = field(default_factory=list)       # (stamp_s, {key: float})
     estimates: list = field(default_factory=list)    # dict rows, by stamp
     bags: list = field(default_factory=list)
-
-
-def read_run(bags, estimates_topic: str = "/flutter_monitor/estimates") -> RunRecord:
-    """Events, ground truth and estimates from the bags (rosbags AnyReader)."""
-    from rosbags.highlevel import AnyReader
-
-    from flutter_sim.bag.repair import check_bag
-    from flutter_sim.monitor.estimates import decode_estimates
-
-    rec = RunRecord(bags=[str(b) for b in bags])
-    starts: dict = {}
-    want_est = estimates_topic.rstrip("/")
-    for bag in bags:
-        path = check_bag(bag)
-        with AnyReader([Path(path)]) as reader:
-            conns = [c for c in reader.connections if c.topic.endswith("/run_events")
-                     or c.topic.endswith("/ground_truth") or c.topic == want_est
-                     or c.topic == want_est.lstrip("/")]
-            for conn, t_ns, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
-                if conn.topic.endswith("/run_events"):
-                    ev = json.loads(msg.data)
-                    if ev.get("event") == "point_start":
-                        starts[ev["point"]] = ev
-                    elif ev.get("event") == "point_end" and ev.get("point") in starts:
-                        s = starts.pop(ev["point"])
-                        rec.points.append({"index": int(ev["point"]),
-                                           "airspeed_m_s": float(ev["airspeed_m_s"]),
-                                           "start_s": float(s["time_s"]),
-                                           "end_s": float(ev["time_s"]),
-                                           "diverged": bool(ev.get("diverged", False))})
-                elif conn.topic.endswith("/ground_truth"):
-                    h = msg.header.stamp
-                    for st in msg.status:
-                        rec.truths.append((h.sec + h.nanosec * 1e-9,
-                                           {kv.key: float(kv.value) for kv in st.values}))
-                else:
-                    rec.estimates += decode_estimates(msg.data, msg.layout.dim[1].label)
-    rec.points.sort(key=lambda p: p["start_s"])
-    rec.truths.sort(key=lambda x: x[0])
-    rec.estimates.sort(key=lambda r: r.get("stamp_s", math.nan))
-    return rec
 
 
 def _truth_at(rec, start_s):

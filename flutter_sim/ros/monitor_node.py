@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-__all__ = ["main", "MonitorNode"]
+__all__ = ["main"]
 
 
 def _make_node():
@@ -30,7 +30,7 @@ def _make_node():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from flutter_sim.monitor.estimates import encode_estimates
+    from flutter_sim.bag.monitor_io import encode_estimates
     from flutter_sim.monitor.flutter_monitor import FlutterMonitor, MonitorSettings
 
     class MonitorNode(Node):

@@ -14,7 +14,6 @@ A point that diverges (|alpha| above the bound) ends the card there: the last ev
 
 from __future__ import annotations
 
-import math
 
 __all__ = ["apply_step", "make_simulator", "run_test_card", "card_needs_actuator"]
 

@@ -9,7 +9,6 @@ the estimates bag it records at shutdown holds the same rows (scorer's reader)."
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +24,7 @@ def test_monitor_node_estimates_over_dds(tmp_path):
     from std_msgs.msg import Float64MultiArray
 
     from flutter_sim.monitor.estimates import decode_estimates
-    from flutter_sim.monitor.score import read_run
+    from flutter_sim.bag.monitor_io import read_run
 
     ros = RosSide(DOMAIN)
     rows, truths = [], []
