@@ -252,8 +252,16 @@ class FlutterMonitor:
         v = np.array(vals, dtype=float).reshape(-1, 4)
 
         def sd(col, fallback):
+            # standard deviation of the mean of the segments' values, times the ratio of the
+            # Student t to the normal 95 % quantile for their few degrees of freedom (3 for
+            # 4 segments: 2.35 / 1.645), so that normal draws give intervals of t width
             x = v[:, col][np.isfinite(v[:, col])]
-            return float(x.std(ddof=1) / math.sqrt(x.size)) if x.size >= 2 else fallback
+            if x.size < 2:
+                return fallback
+            from scipy.stats import t as student_t
+
+            return float(x.std(ddof=1) / math.sqrt(x.size)
+                         * student_t.ppf(0.95, x.size - 1) / 1.6448536)
 
         return (crit.frequency_hz, sd(0, crit.frequency_spread_hz), crit.damping_ratio,
                 sd(1, max(crit.damping_spread, 0.3 * crit.damping_ratio)),
