@@ -172,13 +172,20 @@ def plot_score(score: dict, path) -> str:
                        for r in pts])
         lo = np.array([r["flutter_speed_lo_m_s"] if r["flutter_speed_lo_m_s"] is not None
                        else np.nan for r in pts])
-        hi = np.array([np.nan if r["flutter_speed_hi_m_s"] in (None, "inf")
-                       else r["flutter_speed_hi_m_s"] for r in pts])
-        ok = np.isfinite(uf)
-        a2.errorbar(u[ok], uf[ok], yerr=[np.clip(uf - lo, 0, None)[ok],
-                                        np.clip(np.nan_to_num(hi - uf, nan=0.0), 0, None)[ok]],
-                    fmt="s", capsize=3, label="predicted U_f (90 % interval)")
         tuf = pts[0]["true_flutter_speed_m_s"]
+        top = tuf * 1.15
+        unbounded = np.array([r["flutter_speed_hi_m_s"] == "inf" for r in pts])
+        hi = np.array([top if r["flutter_speed_hi_m_s"] == "inf" else
+                       (np.nan if r["flutter_speed_hi_m_s"] is None else r["flutter_speed_hi_m_s"])
+                       for r in pts])
+        ok = np.isfinite(uf)
+        shown = np.clip(uf, tuf * 0.85, top)
+        a2.errorbar(u[ok], shown[ok], yerr=[np.clip(shown - lo, 0, None)[ok],
+                                           np.clip(np.nan_to_num(hi - shown, nan=0.0), 0, None)[ok]],
+                    fmt="s", capsize=3, label="predicted U_f (90 % interval)")
+        if (ok & unbounded).any():
+            a2.plot(u[ok & unbounded], np.full((ok & unbounded).sum(), top * 0.995), "^",
+                    color="C0", label="interval unbounded above")
         a2.axhline(tuf, color="k", label=f"true U_f = {tuf:.1f} m/s")
         a2.fill_between([u.min() - 2, u.max() + 2], tuf * (1 - UF_TOL), tuf * (1 + UF_TOL),
                         color="0.85", label="± 3 %")
