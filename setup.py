@@ -40,6 +40,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml", "LICENSE"]),
         ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.csv")),
+        ("share/" + package_name + "/config/test_cards", glob("config/test_cards/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py") + glob("launch/*.launch.xml")),
     ],
     install_requires=[
@@ -75,6 +76,7 @@ setup(
         "console_scripts": [
             "sim_node = flutter_sim.ros.node:main",
             "flutter-sim = flutter_sim.cli:main",
+            "flutter_monitor = flutter_sim.ros.monitor_node:main",
         ],
     },
 )
