@@ -1,5 +1,6 @@
 # flutter_sim: two commands. `make run` sets up and starts the node; `make test` sets up and
 # runs the whole suite. Both create .venv (ROS 2 Jazzy wheels from PyPI) when it is missing.
+# Beside them: `make view` serves the running node to Foxglove; `make docs` builds the site.
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3.12 || command -v python3)
 VENV   ?= .venv
@@ -17,10 +18,12 @@ export FLUTTER_SIM_CACHE ?= $(CURDIR)/.cache/aero
 ROS_WHEELS := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-std-msgs ros-jazzy-sensor-msgs \
 	ros-jazzy-diagnostic-msgs ros-jazzy-std-srvs ros-jazzy-rosgraph-msgs ros-jazzy-rcl-interfaces
 DEV_DEPS := pytest rosbags colcon-common-extensions websockets
+# the documentation site (docs/conf.py): Sphinx, as rosdoc2 is; Markdown pages through myst-parser
+DOCS_DEPS := "sphinx>=8" "myst-parser>=4" "sphinx-rtd-theme>=3"
 # Foxglove's own MCAP/ROS 2 readers for the tests (Node.js; pinned in tests/foxglove/package-lock.json)
 FOXGLOVE := tests/foxglove/node_modules/.package-lock.json
 
-.PHONY: all venv run test bench modes clean
+.PHONY: all venv run view test docs bench modes clean
 
 all: test
 
@@ -43,6 +46,17 @@ $(STAMP): setup.py package.xml
 run: $(STAMP)
 	$(VENV)/bin/sim_node --ros-args --params-file config/sim_node.yaml
 
+# serve the running node (make run, same DDS domain) to Foxglove on ws://127.0.0.1:8765
+view: $(STAMP)
+	$(VENV)/bin/flutter-sim view
+
+# the reference pages are regenerated from the code, then the site is built; -W: a warning
+# fails the build (docs/_build/html/index.html)
+docs: $(STAMP)
+	$(PY) -m pip install -q $(DOCS_DEPS)
+	$(PY) docs/generate.py
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+
 modes: $(STAMP)
 	$(VENV)/bin/flutter-sim modes
 
@@ -53,4 +67,4 @@ bench: $(STAMP)
 	for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache
+	rm -rf $(VENV) build install log .pytest_cache docs/_build

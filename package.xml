@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <description>Nonlinear aeroelastic simulation of a flexible all-moving control fin with root pitch
     freeplay (Lee and Kim, 1995), streamed on ROS 2 topics and recorded to MCAP.</description>
-  <maintainer email="flutter-sim@example.com">flutter_sim developers</maintainer>
+  <maintainer email="maintainers@flutter-sim.invalid">flutter_sim maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
