@@ -70,7 +70,8 @@ _APPLY_LEGEND = re.compile(r"^\s+(\w+)\s+--\s+(.+)$")
 def parameters_page() -> str:
     from flutter_sim.ros import parameters as mod
 
-    specs = list(mod.PARAMETERS.values())
+    table = mod.PARAMETERS
+    specs = list(table.values() if hasattr(table, "values") else table)
     legend = {}
     for line in (mod.__doc__ or "").splitlines():
         m = _APPLY_LEGEND.match(line)
@@ -86,22 +87,29 @@ def parameters_page() -> str:
            "| name | type | default | units | range / values | a change applies | description |\n",
            "|---|---|---|---|---|---|---|\n"]
     for s in specs:
-        get = lambda attr, default=None: getattr(s, attr, default)  # noqa: E731
-        kind = get("kind")
+        def get(*attrs, default=None):
+            """The first of these fields the row has (the table's columns may be renamed)."""
+            for attr in attrs:
+                if getattr(s, attr, None) is not None:
+                    return getattr(s, attr)
+            return default
+
+        kind = get("kind", "type")
         kind_name = {float: "double", int: "integer", bool: "bool", str: "string"}.get(
             kind, getattr(kind, "__name__", str(kind)))
-        low, high, choices = get("low"), get("high"), get("choices", ()) or ()
+        low, high = get("low", "minimum", "min"), get("high", "maximum", "max")
+        choices = get("choices", default=()) or ()
         if choices:
             allowed = ", ".join(f"`{c}`" for c in choices)
         elif low is not None or high is not None:
             allowed = f"{_num(low) if low is not None else '-inf'} to {_num(high) if high is not None else 'inf'}"
         else:
             allowed = ""
-        apply = get("apply", "live")
-        applies = "read-only" if apply == "fixed" else apply
+        apply = get("apply", default="live")
+        applies = "read-only" if apply == "fixed" or get("read_only") else apply
         out.append("| " + " | ".join(_cell(c) for c in (
-            f"`{s.name}`", kind_name, _literal(get("default")), get("units", "") or "",
-            allowed, applies, get("description", ""))) + " |\n")
+            f"`{s.name}`", kind_name, _literal(get("default")), get("units", default=""),
+            allowed, applies, get("description", default=""))) + " |\n")
     if legend:
         out.append("\nHow a change applies (every parameter but the read-only ones can be set "
                    "at runtime, `ros2 param set`):\n\n")

@@ -53,9 +53,11 @@ def test_parameter_page_holds_every_declared_parameter():
     """Each parameter's row against its rclpy descriptor (what `ros2 param describe` shows)."""
     from flutter_sim.ros.parameters import PARAMETERS, descriptor
 
+    specs = {s.name: s for s in (PARAMETERS.values() if hasattr(PARAMETERS, "values")
+                                 else PARAMETERS)}
     rows = _table_rows((DOCS / "reference/parameters.md").read_text())
-    assert set(rows) == set(PARAMETERS), set(rows) ^ set(PARAMETERS)
-    for name, spec in PARAMETERS.items():
+    assert set(rows) == set(specs), set(rows) ^ set(specs)
+    for name, spec in specs.items():
         d = descriptor(spec)
         cells = rows[name]
         assert (cells[5] == "read-only") == d.read_only, (name, cells[5])
