@@ -1,4 +1,5 @@
-"""Regenerate every figure of the README into docs/figures/ (about a minute on 2 cores).
+"""Regenerate every figure of docs/validation.md (and the README's) into docs/figures/ (about a
+minute on 2 cores).
 
     .venv/bin/python docs/make_figures.py
 

@@ -47,9 +47,9 @@ def test_natural_frequencies_and_nodal_line_character(cfg):
     assert np.all(np.abs(err[[0, 2, 3]]) < 0.03), f
     # first torsion: +4.5 % on this 8x8 plate, +4.1 % converged (24x24): the 3 % is
     # NOT met. Not a discretisation error (test_first_torsion_is_mesh_converged), nor the
-    # 1-axis angle, the thickness floor, or the transverse shear (README, AGARD 445.6): it is
+    # 1-axis angle, the thickness floor, or the transverse shear (docs/validation.md, AGARD 445.6): it is
     # what the literature's equivalent-plate properties give on a NACA 65A004 plate. The bound
-    # asserts that value, so a change of the model has to update the README with it.
+    # asserts that value, so a change of the model has to update docs/validation.md with it.
     assert 0.03 < err[1] < 0.05, f
     # the mass the published mass ratios imply (rho mu V_frustum = 1.867 kg) is 8 % above the
     # plate's: the equivalent plate is lighter than the test article
@@ -130,7 +130,7 @@ def test_validate_runs_every_subsonic_test_point(validation):
 
 def test_transonic_overprediction_of_the_subsonic_doublet_lattice(points):
     # the measured FSI dips near M = 0.95 (transonic); linear subsonic DLM does not: ours is
-    # 8.5-11.2 % high at M = 0.954-0.960 (README), against +2-5 % below M = 0.9
+    # 8.5-11.2 % high at M = 0.954-0.960 (docs/validation.md), against +2-5 % below M = 0.9
     for mach in (0.954, 0.957, 0.960):
         assert 0.07 < points[mach]["fsi_error"] < 0.13, points[mach]
 
@@ -147,7 +147,7 @@ def test_frequency_ratio_at_the_subsonic_test_points(points):
     # NOT met. Ours is referred to the model's own first torsion (39.82 Hz), as the experiment's
     # is to the test article's (239.3 rad/s = 38.09 Hz): the reduced result. The error is not
     # the torsion's +4.5 %: lowering G12 by 9 %, or raising the density to the published mass,
-    # or transverse shear, modes (3, 8), boxes (16x20) move it by 1.1 points or less (README).
+    # or transverse shear, modes (3, 8), boxes (16x20) move it by 1.1 points or less (docs/validation.md).
     # At M 0.901 +1.7 %.
     assert 0.08 < points[0.499]["frequency_ratio_error"] < 0.12
     assert 0.08 < points[0.678]["frequency_ratio_error"] < 0.15

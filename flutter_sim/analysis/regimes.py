@@ -530,7 +530,7 @@ class RegimeMonitor:
 
     ``update(pitch_block, diverged)`` appends a block of samples (at ``sample_rate_hz``) and
     returns the *published* estimate, or None while there is no call yet. The published call
-    follows these rules (the README's "Regime rules"):
+    follows these rules (docs/node.md, "Regime rules"):
 
     * **divergent only on a halt.** ``divergent`` comes only with ``diverged=True`` (the run
       stopped at the amplitude bound), at once, with confidence 1, and latches until
