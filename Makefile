@@ -50,12 +50,13 @@ run: $(STAMP)
 view: $(STAMP)
 	$(VENV)/bin/flutter-sim view
 
-# the reference pages are regenerated from the code, then the site is built; -W: a warning
-# fails the build (docs/_build/html/index.html)
+# the reference pages are regenerated from the code, then the site is built into
+# docs/_build/html: -W, a warning fails the build; -E, every page reread (autodoc does not
+# notice a changed docstring)
 docs: $(STAMP)
 	$(PY) -m pip install -q $(DOCS_DEPS)
 	$(PY) docs/generate.py
-	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	$(PY) -m sphinx -W --keep-going -q -E -b html docs docs/_build/html
 
 modes: $(STAMP)
 	$(VENV)/bin/flutter-sim modes
