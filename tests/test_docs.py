@@ -118,9 +118,20 @@ def test_readme_is_a_front_door():
     assert len(readme.encode("utf-8")) <= 20 * 1024, len(readme.encode("utf-8"))
     for command in ("make run", "make test"):
         assert command in readme
-    for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", readme):
-        if "://" not in target:
-            assert (ROOT / target).exists(), target
+    for target, anchor in re.findall(r"\]\(([^)#\s]+)(?:#([^)]*))?\)", readme):
+        if "://" in target:
+            continue
+        assert (ROOT / target).exists(), target
+        if anchor:
+            headings = re.findall(r"^#+ (.+)$", (ROOT / target).read_text(encoding="utf-8"), re.M)
+            assert anchor in {_slug(h) for h in headings}, (target, anchor)
+
+
+def _slug(heading: str) -> str:
+    """A heading's anchor as GitHub (and MyST's heading anchors) spell it: lower case,
+    punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
 
 
 def test_every_readme_number_stands_in_the_docs():
