@@ -20,6 +20,7 @@ ROS_WHEELS := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-std-msgs ros-jazzy-sensor-ms
 DEV_DEPS := pytest rosbags colcon-common-extensions websockets
 # the documentation site (docs/conf.py): Sphinx, as rosdoc2 is; Markdown pages through myst-parser
 DOCS_DEPS := "sphinx>=8" "myst-parser>=4" "sphinx-rtd-theme>=3"
+NASTRAN_DEPS := pyNastran==1.4.1 cpylog docopt-ng colorama
 # Foxglove's own MCAP/ROS 2 readers for the tests (Node.js; pinned in tests/foxglove/package-lock.json)
 FOXGLOVE := tests/foxglove/node_modules/.package-lock.json
 
@@ -38,6 +39,8 @@ $(STAMP): setup.py package.xml
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q $(ROS_WHEELS) $(DEV_DEPS)
 	$(PY) -m pip install -q -e .
+	# pyNastran (Nastran decks, OP2) without its numpy < 2 pin (setup.py extras "nastran")
+	$(PY) -m pip install -q --no-deps $(NASTRAN_DEPS)
 	# one short run compiles the integrator's numba kernels and fills the aero cache, so the
 	# node's first start is fast
 	$(VENV)/bin/flutter-sim simulate --airspeed 130 --freeplay-deg 0.005 --duration 0.05 --json > /dev/null
