@@ -61,7 +61,7 @@ def test_step_and_chirp_give_the_frequency_response_of_the_state_space(model):
     """Acceptance: a step and a chirp on the command, linear case (s = 0, U = 120 m/s), give
     alpha / delta_c within 2 % in gain and 2 deg in phase at 5 frequencies in 20-300 Hz of the
     independent reference above. Where the tolerance comes from: the state space integrates
-    Roger's fit of Q(k), whose error is 0.72 % overall (README), and the difference to the
+    Roger's fit of Q(k), whose error is 0.72 % overall (docs/validation.md), and the difference to the
     tabulated Q(k) shows most where the response is resonant; the hold's images, neglected in
     the reference, are below 0.2 % (hold sinc x actuator roll-off at 1700 Hz and above). The
     integrator itself is exact for a ZOH input (round-off)."""
@@ -195,7 +195,7 @@ def _ramp_run(model, u0, u1, gain_s=None, act=None):
 
 def test_airspeed_ramp_shows_the_onset_at_the_flutter_speed(model):
     """Acceptance: a ramp through U_f at 0.5 m/s per s: the envelope minimum lies within 1 m/s
-    of the state-space flutter speed (140.39 m/s on the refit, README Table 2)."""
+    of the state-space flutter speed (140.39 m/s on the refit, docs/validation.md, Table 2)."""
     uf = state_space_flutter(model).speed_m_s
     blk = _ramp_run(model, uf - 5.0, uf + 4.0)
     assert blk.airspeed_m_s[0] == pytest.approx(uf - 5.0 + 0.0, abs=0.1)

@@ -123,7 +123,7 @@ def test_cli_flutter_matched(capsys):
     assert main(["flutter", "--matched", "--method", "pk", "--speed-max", "200", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["mach"] == pytest.approx(out["speed_m_s"] / out["speed_of_sound_m_s"], abs=1e-4)
-    assert out["mach0"]["speed_m_s"] == pytest.approx(140.42, abs=0.02)   # README, Table 2
+    assert out["mach0"]["speed_m_s"] == pytest.approx(140.42, abs=0.02)   # docs/validation.md, Table 2
     assert out["speed_shift_from_mach0"] == pytest.approx(out["speed_m_s"] / out["mach0"]["speed_m_s"] - 1)
     assert main(["flutter", "--matched", "--speed-of-sound", "0"]) == 2
 
