@@ -34,7 +34,8 @@ from numba import njit
 
 from flutter_sim.dynamics.exact import ExactIntegrator
 
-__all__ = ["LyapunovResult", "TangentMap", "lorenz_exponents", "freeplay_case_exponents"]
+__all__ = ["LyapunovResult", "TangentMap", "lorenz_exponents", "freeplay_case_exponents",
+           "batch_means_interval", "exponents_to_precision"]
 
 _MAX_COND = 1e8       # eigenvector condition number accepted for the modal region propagator
 
@@ -57,15 +58,40 @@ class LyapunovResult:
     fitted_largest_1_s: float = float("nan")
     history_time_s: np.ndarray = field(default_factory=lambda: np.empty(0))
     history_1_s: np.ndarray = field(default_factory=lambda: np.empty(0))
+    ci_1_s: float = float("nan")
+    batches: int = 0
 
     @property
     def largest_1_s(self) -> float:
+        """The end-point estimate (sum ln |R_11| / averaging time) [1/s]."""
         return float(self.exponents_1_s[0]) if self.exponents_1_s.size else float("nan")
+
+    @property
+    def lambda1_1_s(self) -> float:
+        """The headline lambda_1 [1/s]: the fitted slope (the end point when there is none)."""
+        f = self.fitted_largest_1_s
+        return float(f) if math.isfinite(f) else self.largest_1_s
+
+    @property
+    def interval_1_s(self) -> tuple[float, float]:
+        """95 % confidence interval of lambda_1 [1/s] (NaN, NaN when unknown)."""
+        return (self.lambda1_1_s - self.ci_1_s, self.lambda1_1_s + self.ci_1_s)
+
+    def sign(self) -> int:
+        """+1 / -1 when lambda_1 is positive / negative beyond its interval, 0 when the interval
+        holds 0 (or is unknown)."""
+        lo, hi = self.interval_1_s
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            return 0
+        return 1 if lo > 0.0 else (-1 if hi < 0.0 else 0)
 
     def to_dict(self, history: bool = False) -> dict:
         def num(v):
             return float(v) if math.isfinite(v) else None
-        d = {"exponents_1_s": [float(v) for v in self.exponents_1_s],
+        lo, hi = self.interval_1_s
+        d = {"lambda1_1_s": num(self.lambda1_1_s), "lambda1_ci95_half_width_1_s": num(self.ci_1_s),
+             "lambda1_interval_1_s": [num(lo), num(hi)], "batches": int(self.batches),
+             "exponents_1_s": [float(v) for v in self.exponents_1_s],
              "largest_1_s": num(self.largest_1_s), "averaging_s": self.averaging_s,
              "transient_s": self.transient_s, "crossings": int(self.crossings),
              "diverged": bool(self.diverged), "escape_time_s": num(self.escape_time_s),
@@ -74,6 +100,50 @@ class LyapunovResult:
             d["history_time_s"] = self.history_time_s.tolist()
             d["history_1_s"] = self.history_1_s.tolist()
         return d
+
+
+#: two-sided 97.5 % Student t quantiles t_(0.975, nu), nu = 3..30 (beyond: 1.96 + 2.4/nu)
+_T975 = {3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
+         11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 16: 2.120, 17: 2.110, 18: 2.101,
+         19: 2.093, 20: 2.086, 25: 2.060, 30: 2.042}
+
+
+def _t975(nu: int) -> float:
+    if nu in _T975:
+        return _T975[nu]
+    if nu < 30:
+        return _T975[max(k for k in _T975 if k <= nu)]
+    return 1.96 + 2.4 / nu
+
+
+def batch_means_interval(times_s, cumulative, n_batches: int = 10,
+                         min_batch_s: float = 0.1) -> tuple[float, int]:
+    """Half-width [1/s] of the 95 % confidence interval of lambda_1 by batch means, and the
+    number of batches.
+
+    times_s (n,), cumulative (n,): the accumulated ln |R_11| after the transient at the
+    renormalisation times. The averaging span is cut into n_batches equal batches (fewer when a
+    batch would be shorter than min_batch_s: a batch must span several oscillation cycles so
+    the wobble of the tangent vector over a cycle does not dominate); each batch's growth rate
+    r_b = (C(t_b1) - C(t_b0)) / (t_b1 - t_b0) is one sample of lambda_1, and the interval is
+    t_(0.975, B-1) s_r / sqrt(B) (the batch-means method of simulation output analysis; Law &
+    Kelton, *Simulation Modeling and Analysis*, Sec. 9.5.3). NaN with fewer than 4 batches.
+    """
+    t = np.asarray(times_s, dtype=float)
+    c = np.asarray(cumulative, dtype=float)
+    if t.size < 5 or not (np.all(np.isfinite(c)) and np.all(np.isfinite(t))):
+        return float("nan"), 0
+    span = float(t[-1] - t[0])
+    nb = int(min(n_batches, math.floor(span / min_batch_s), (t.size - 1) // 2))
+    if nb < 4:
+        return float("nan"), max(nb, 0)
+    edges = np.searchsorted(t, t[0] + span * np.arange(nb + 1) / nb - 1e-12)
+    edges = np.clip(edges, 0, t.size - 1)
+    dt = t[edges[1:]] - t[edges[:-1]]
+    if np.any(dt <= 0.0):
+        return float("nan"), 0
+    rates = (c[edges[1:]] - c[edges[:-1]]) / dt
+    return float(_t975(nb - 1) * np.std(rates, ddof=1) / math.sqrt(nb)), nb
 
 
 class _QRAccumulator:
@@ -120,8 +190,10 @@ class _QRAccumulator:
             # slope of the accumulated ln|R_11| against time: the bounded wobble of a vector
             # turning in a complex-pair subspace averages out instead of biasing the end point
             fitted = float(np.polyfit(np.array(self.times), np.array(self.cum1), 1)[0])
+        ci, nb = batch_means_interval(np.array(self.times), np.array(self.cum1))
         return LyapunovResult(exponents_1_s=ex[order], averaging_s=float(span),
                               transient_s=self.transient_s, fitted_largest_1_s=fitted,
+                              ci_1_s=ci, batches=nb,
                               history_time_s=np.array(self.times),
                               history_1_s=np.array(self.lam1), **kw)
 

@@ -55,6 +55,15 @@ __all__ = [
     "zero_one_test",
     "RegimeMonitor",
     "large_amplitude_growth_rate",
+    "SETTLED_REGIMES",
+    "DIVERGENCE_BOUND_FACTOR",
+    "divergence_bound_rad",
+    "CallRules",
+    "RegimeCall",
+    "classify_record",
+    "classify_case",
+    "settled_label",
+    "lyapunov_of_record",
 ]
 
 #: the four regime words, in the order the maps colour them
@@ -522,6 +531,408 @@ def large_amplitude_growth_rate(window_peaks_rad, window_s: float,
     s2 = float(np.sum(resid ** 2)) / (n - 2)
     se = math.sqrt(s2 * (1.0 / n + d.mean() ** 2 / sxx))
     return icpt, se
+
+
+# =========================================================================== the settled call
+#
+# One classifier for every consumer (flutter-sim simulate, the sweep, bag analysis, the node's
+# settled label): :func:`classify_record` decides from the dynamics of the record -- escape,
+# the decay or growth of the swing envelope with its standard error, the largest Lyapunov
+# exponent with its confidence interval, the return of the orbit to a Poincare section --
+# not from how one window looks. :func:`classify_case` runs the paper's case (rigid pitch
+# alpha0, freeplay s) and calls it; :func:`settled_label` is the one call the node needs.
+
+#: every word a settled call can carry: the paper's four, then quasi-periodic motion (a torus:
+#: lambda_1 = 0, no return to the section) and a forced response (inputs drive the fin)
+SETTLED_REGIMES = REGIMES[:4] + ("quasi_periodic", "forced")
+
+#: the runs count as divergent once |alpha| exceeds this many times max(alpha0, s) (the sweep's
+#: bound since the Fig. 9/10 maps; simulate and the node use the same rule)
+DIVERGENCE_BOUND_FACTOR = 50.0
+#: the reference pitch of the bound when neither alpha0 nor s is given (the paper's alpha0)
+_BOUND_REFERENCE_RAD = math.radians(0.1)
+
+
+def divergence_bound_rad(alpha0_rad: float, freeplay_rad: float = 0.0) -> float:
+    """The amplitude bound [rad] past which a run has escaped (divergent):
+    DIVERGENCE_BOUND_FACTOR x max(|alpha0|, s), with the paper's alpha0 = 0.1 deg when both are
+    0 (a forced run from rest). One rule for simulate, the sweep and the node, so that escape
+    times agree between them."""
+    a, s = abs(float(alpha0_rad)), float(freeplay_rad)
+    if not (math.isfinite(a) and math.isfinite(s) and s >= 0.0):
+        raise ValueError(f"divergence_bound_rad: alpha0_rad = {alpha0_rad!r}, freeplay_rad = "
+                         f"{freeplay_rad!r} must be finite (s >= 0)")
+    ref = max(a, s)
+    return DIVERGENCE_BOUND_FACTOR * (ref if ref > 0.0 else _BOUND_REFERENCE_RAD)
+
+
+@dataclass(frozen=True)
+class CallRules:
+    """Thresholds of :func:`classify_record` (dimensionless unless stated).
+
+    envelope_t: |slope| / standard error of the fit ln a_k ~ sigma t (a_k: the swings' half
+    amplitudes) above which the envelope decays or grows at all; envelope_ratio: ... and it
+    changes by more than this factor over the analysed window; still_fraction: a decay or
+    growth whose slope at the window's end (quadratic fit) is below this fraction of its mean
+    slope is levelling off (toward a limit cycle), not a decay/growth; rest_fraction: swings
+    below this x the initial pitch (or s) are at rest (damped); section_tolerance: the orbit
+    returns to the Poincare section (90th percentile of |m_(i+P) - m_i| below this x the
+    peak-to-peak amplitude, for the maxima and the minima); max_period: longest period tried
+    (section crossings); min_crossings: fewer section crossings cannot be called periodic,
+    quasi-periodic or chaotic; chaos_k: the 0-1 test value above which an aperiodic record
+    without a Lyapunov estimate is called chaotic (at most 0.6 confidence).
+    """
+
+    envelope_t: float = 3.0
+    envelope_ratio: float = 1.25
+    still_fraction: float = 0.35
+    rest_fraction: float = 1e-6
+    section_tolerance: float = 0.05
+    max_period: int = 16
+    min_crossings: int = 8
+    chaos_k: float = 0.5
+    swing_fraction: float = 0.1
+
+
+_DEFAULT_RULES = CallRules()
+
+
+@dataclass(frozen=True)
+class RegimeCall:
+    """The settled call of one run (:func:`classify_record`).
+
+    regime: a SETTLED_REGIMES word; settled: the motion has settled into it (False: still
+    growing toward a limit cycle, or too short to tell); confidence 0.5..1; reason: the rule
+    that decided, in words; amplitude_rad: half the peak-to-peak pitch of the analysed window
+    [rad]; mean_rad: its mean [rad]; frequency_hz: dominant frequency [Hz]; period_s and
+    period_loops: for lco, the orbit's period [s] and its number of loops (returns to the
+    Poincare section alpha' = 0, alpha'' < 0 per period: 1 = period-1, 2 = period-2, ...);
+    decay_rate_1_s: for damped, the envelope's decay rate -sigma [1/s] (> 0);
+    growth_rate_1_s, growth_se_1_s: the envelope slope sigma [1/s] and its standard error;
+    lyapunov_1_s, lyapunov_ci_1_s: lambda_1 and the half-width of its 95 % interval [1/s] (NaN:
+    not measured); forced: inputs drive the run; unforced_regime: what the unforced system
+    does at this condition (forced runs; None: unknown); escape_time_s: when the run left the
+    amplitude bound [s] (NaN: it did not); statistics: the numbers behind the call.
+    """
+
+    regime: str
+    settled: bool
+    confidence: float
+    reason: str
+    amplitude_rad: float = float("nan")
+    mean_rad: float = float("nan")
+    frequency_hz: float = float("nan")
+    period_s: float = float("nan")
+    period_loops: int = 0
+    decay_rate_1_s: float = float("nan")
+    growth_rate_1_s: float = float("nan")
+    growth_se_1_s: float = float("nan")
+    lyapunov_1_s: float = float("nan")
+    lyapunov_ci_1_s: float = float("nan")
+    forced: bool = False
+    unforced_regime: str | None = None
+    escape_time_s: float = float("nan")
+    statistics: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """JSON-ready (NaN -> None); amplitude also in degrees."""
+        d = asdict(self)
+        d["amplitude_deg"] = math.degrees(self.amplitude_rad)
+        for k, v in list(d.items()):
+            if isinstance(v, float) and not math.isfinite(v):
+                d[k] = None
+        d["statistics"] = {k: (v if math.isfinite(v) else None)
+                           for k, v in self.statistics.items()}
+        return d
+
+
+def _lyapunov_pair(lyapunov) -> tuple[float, float]:
+    """(lambda_1, CI half-width) from a LyapunovResult, a (value, half-width) pair or None."""
+    if lyapunov is None:
+        return float("nan"), float("nan")
+    if hasattr(lyapunov, "lambda1_1_s"):
+        return float(lyapunov.lambda1_1_s), float(lyapunov.ci_1_s)
+    lam, ci = lyapunov
+    return float(lam), float(ci)
+
+
+def _lyapunov_sign(lam: float, ci: float) -> int:
+    if not (math.isfinite(lam) and math.isfinite(ci)):
+        return 0
+    return 1 if lam - ci > 0.0 else (-1 if lam + ci < 0.0 else 0)
+
+
+def _section_return(t: np.ndarray, values: np.ndarray, is_max: np.ndarray, scale: float,
+                    max_period: int, tol: float) -> tuple[int, float, float]:
+    """t, values, is_max: times [s], values and kind of the swing-filtered extrema.
+    Smallest period P (in loops) after which the orbit returns to the Poincare section
+    alpha' = 0, alpha'' < 0 (the maxima) and to alpha' = 0, alpha'' > 0 (the minima) within
+    tol x scale (90th percentile of |m_(i+P) - m_i|), with that error and the period [s] (the
+    median time of P loops). (0, best error, NaN) when no P <= max_period returns."""
+    best = float("inf")
+    tm, vm = t[is_max], values[is_max]
+    vn = values[~is_max]
+    for p in range(1, max_period + 1):
+        if vm.size < 3 * p or vn.size < 3 * p:
+            break
+        errs = []
+        for v in (vm, vn):
+            d = np.abs(v[p:] - v[:-p])
+            k = int(0.9 * (d.size - 1))
+            errs.append(float(np.partition(d, k)[k]) / scale)
+        err = max(errs)
+        if err <= tol:
+            return p, err, float(np.median(tm[p:] - tm[:-p]))
+        best = min(best, err)
+    return 0, best, float("nan")
+
+
+def _envelope(t: np.ndarray, ext_idx: np.ndarray, ext_val: np.ndarray):
+    """Swing half amplitudes a_k = |e_(k+1) - e_k| / 2 at the mid times, and the fit
+    ln a_k ~ sigma t: (sigma [1/s], its standard error, end slope of a quadratic fit [1/s],
+    ln(a_end / a_start) fitted)."""
+    if ext_idx.size < 4:
+        return float("nan"), float("inf"), float("nan"), 0.0
+    a = 0.5 * np.abs(np.diff(ext_val))
+    tm = 0.5 * (t[ext_idx[1:]] + t[ext_idx[:-1]])
+    ok = a > 0.0
+    if np.count_nonzero(ok) < 4:
+        return float("nan"), float("inf"), float("nan"), 0.0
+    ta, la = tm[ok], np.log(a[ok])
+    tc = ta - ta.mean()
+    sxx = float(np.sum(tc ** 2))
+    if sxx <= 0.0:
+        return float("nan"), float("inf"), float("nan"), 0.0
+    sigma = float(np.sum(tc * (la - la.mean())) / sxx)
+    resid = la - la.mean() - sigma * tc
+    se = math.sqrt(float(np.sum(resid ** 2)) / max(ta.size - 2, 1) / sxx)
+    end = float("nan")
+    if ta.size >= 6:
+        c2, c1, _ = np.polyfit(ta - ta[0], la, 2)
+        end = float(c1 + 2.0 * c2 * (ta[-1] - ta[0]))
+    return sigma, se, end, sigma * float(ta[-1] - ta[0])
+
+
+def classify_record(time_s, pitch_rad, *, freeplay_rad: float = 0.0,
+                    initial_pitch_rad: float | None = None, diverged: bool = False,
+                    linear: bool = False, lyapunov=None, outer_growth_1_s: float | None = None,
+                    forced: bool = False, unforced=None, settle_fraction: float = 0.5,
+                    rules: CallRules | None = None) -> RegimeCall:
+    """The settled regime of a finished pitch record alpha(t), from its dynamics.
+
+    time_s, pitch_rad: (n,) [s], [rad], n >= 16; the last (1 - settle_fraction) is analysed.
+    freeplay_rad: half gap s [rad]; initial_pitch_rad: alpha0 (default: max |alpha| over the
+    first tenth); diverged: the run left its amplitude bound (:func:`divergence_bound_rad`);
+    linear: the hinge is linear (no freeplay): the response is a sum of modes;
+    lyapunov: the largest Lyapunov exponent over the analysed window, a
+    flutter_sim.analysis.lyapunov.LyapunovResult or (lambda_1, CI half-width) [1/s], or None;
+    outer_growth_1_s: growth rate of the linear outer region (< 0: below U_f, the response
+    is bounded); forced: inputs (turbulence, excitation, commands) drive the run;
+    unforced: what the unforced system does at this condition (a RegimeCall or a word).
+
+    The rules, in order (docs/regimes.md):
+
+    1. **divergent** -- the run escaped (diverged or non-finite samples).
+    2. **forced** -- a driven run is a forced response, whatever its look; unforced_regime
+       carries the unforced system's call (never chaotic for a linear fin: it has none).
+    3. **damped** -- the motion decays: the swings are at rest (below rest_fraction x alpha0),
+       or their envelope ln a_k falls with a slope sigma < 0 beyond envelope_t standard errors,
+       by more than envelope_ratio over the window and still falling at its end, or lambda_1 <
+       0 beyond its interval (an attracting equilibrium). Reported decay rate -sigma (or
+       -lambda_1). Never when lambda_1 > 0 beyond its interval.
+    4. **growth** -- the envelope grows the same way: divergent (linear fin, or above U_f: an
+       exponential flutter growth that has not yet escaped, settled = False), or below U_f a
+       growth toward a limit cycle: lco, settled = False.
+    5. a linear fin is damped (sigma <= 0, near neutral) or divergent: no lco, no chaos.
+    6. **chaotic** -- lambda_1 > 0 beyond its 95 % interval.
+    7. **lco** -- the orbit returns to the Poincare section after P loops (maxima and minima
+       repeat within section_tolerance x the peak-to-peak): period P, period_s, amplitude.
+    8. **quasi_periodic** -- bounded, sustained, not returning, lambda_1 within its interval
+       of 0. Without a Lyapunov estimate the 0-1 test decides between quasi_periodic and a
+       provisional chaotic (confidence <= 0.6, reason says so).
+    """
+    th = rules or _DEFAULT_RULES
+    t = np.asarray(time_s, dtype=float).ravel()
+    x = np.asarray(pitch_rad, dtype=float).ravel()
+    if t.size != x.size:
+        raise ValueError(f"classify_record: time_s has {t.size} samples, pitch_rad {x.size}")
+    if t.size < 16:
+        raise ValueError(f"classify_record: need at least 16 samples, got {t.size}")
+    if not (math.isfinite(freeplay_rad) and freeplay_rad >= 0.0):
+        raise ValueError(f"classify_record: freeplay_rad = {freeplay_rad!r} must be >= 0")
+    if not 0.0 <= settle_fraction < 1.0:
+        raise ValueError(f"classify_record: settle_fraction = {settle_fraction!r} must be in [0, 1)")
+    lam, ci = _lyapunov_pair(lyapunov)
+    lsign = _lyapunov_sign(lam, ci)
+    unforced_word = getattr(unforced, "regime", unforced)
+    finite = np.isfinite(x)
+    base = dict(lyapunov_1_s=lam, lyapunov_ci_1_s=ci, forced=bool(forced),
+                unforced_regime=unforced_word)
+    if diverged or not finite.all():
+        n_ok = int(np.argmin(finite)) if not finite.all() else x.size
+        xs = x[:n_ok]
+        amp = _half_range(xs)
+        return RegimeCall("divergent", True, 1.0, "the run left the amplitude bound (escape)",
+                          amplitude_rad=amp, mean_rad=float(xs.mean()) if xs.size else math.nan,
+                          escape_time_s=float(t[max(n_ok - 1, 0)]), **base)
+    if initial_pitch_rad is None:
+        a0 = float(np.max(np.abs(x[: max(1, x.size // 10)])))
+    else:
+        a0 = abs(float(initial_pitch_rad))
+    start = min(int(settle_fraction * x.size), x.size - 16)
+    tw, w = t[start:], x[start:]
+    amp = _half_range(w)
+    mean = float(w.mean())
+    freq, entropy = _dominant_frequency(w, float(np.median(np.diff(tw))))
+    ext_idx, ext_val = _extrema(w)
+    ext_idx, ext_val, is_max = _swings(w, ext_idx, ext_val, th.swing_fraction * 2.0 * amp)
+    sigma, se, end_slope, log_change = _envelope(tw, ext_idx, ext_val)
+    stats = {"initial_amplitude_rad": a0, "freeplay_rad": float(freeplay_rad),
+             "window_s": float(tw[-1] - tw[0]), "crossings": float(np.count_nonzero(is_max)),
+             "envelope_log_change": log_change, "envelope_end_slope_1_s": end_slope,
+             "spectral_entropy": entropy}
+    common = dict(amplitude_rad=amp, mean_rad=mean, frequency_hz=freq, growth_rate_1_s=sigma,
+                  growth_se_1_s=se, statistics=stats, **base)
+    if forced:
+        why = "inputs drive the run: a forced response"
+        if unforced_word is not None:
+            why += f"; the unforced system at this condition is {unforced_word}"
+        return RegimeCall("forced", True, 1.0, why, **common)
+    ref = max(a0, float(freeplay_rad))
+    if amp <= th.rest_fraction * ref or amp == 0.0:
+        rate = -lam if math.isfinite(lam) else (-sigma if math.isfinite(sigma) else math.nan)
+        return RegimeCall("damped", True, 1.0, "at rest (no motion left)",
+                          decay_rate_1_s=rate, **common)
+    t_stat = abs(sigma) / se if (math.isfinite(sigma) and se > 0.0) else (
+        math.inf if math.isfinite(sigma) and sigma != 0.0 else 0.0)
+    trend = math.log(th.envelope_ratio)
+    still = (math.isnan(end_slope) or (end_slope / sigma >= th.still_fraction
+                                       if sigma != 0.0 else False))
+    decaying = (math.isfinite(sigma) and sigma < 0.0 and t_stat >= th.envelope_t
+                and log_change <= -trend and still)
+    growing = (math.isfinite(sigma) and sigma > 0.0 and t_stat >= th.envelope_t
+               and log_change >= trend and still)
+    stats["envelope_t"] = t_stat
+    conf_env = _confidence(min(t_stat / th.envelope_t - 1.0, abs(log_change) / trend - 1.0))
+    if decaying and lsign <= 0:
+        return RegimeCall("damped", True, conf_env,
+                          f"the swing envelope decays at {-sigma:.4g} 1/s",
+                          decay_rate_1_s=-lam if math.isfinite(lam) else -sigma, **common)
+    if growing:
+        if linear or not (outer_growth_1_s is not None and outer_growth_1_s < 0.0):
+            return RegimeCall("divergent", False, conf_env,
+                              f"the envelope grows at {sigma:.4g} 1/s (no escape yet)", **common)
+        return RegimeCall("lco", False, 0.5 + 0.25 * (conf_env - 0.5) * 2.0,
+                          f"below U_f the envelope grows at {sigma:.4g} 1/s toward a limit "
+                          f"cycle", **common)
+    if linear:
+        if math.isfinite(sigma) and sigma > 0.0:
+            return RegimeCall("divergent", False, 0.5, "linear fin, near neutral, growing",
+                              **common)
+        return RegimeCall("damped", True, 0.5, "linear fin, near neutral, not growing",
+                          decay_rate_1_s=-sigma if math.isfinite(sigma) else math.nan, **common)
+    n_cross = int(np.count_nonzero(is_max))
+    if lsign > 0:
+        margin = (lam - ci) / ci if ci > 0 else 1.0
+        return RegimeCall("chaotic", True, _confidence(margin),
+                          f"lambda_1 = {lam:.4g} +- {ci:.2g} 1/s > 0", **common)
+    if lsign < 0 and not decaying:
+        margin = (-lam - ci) / ci if ci > 0 else 1.0
+        return RegimeCall("damped", True, _confidence(margin),
+                          f"lambda_1 = {lam:.4g} +- {ci:.2g} 1/s < 0: an attracting "
+                          f"equilibrium", decay_rate_1_s=-lam, **common)
+    if n_cross < th.min_crossings:
+        return RegimeCall("lco", False, 0.5, f"only {n_cross} section crossings: too short "
+                          f"to tell", **common)
+    p, err, period_s = _section_return(tw[ext_idx], ext_val, is_max, 2.0 * amp, th.max_period,
+                                       th.section_tolerance)
+    stats["section_error"] = err
+    if p:
+        margin = 1.0 - err / th.section_tolerance
+        return RegimeCall("lco", True, _confidence(margin),
+                          f"period-{p} orbit: returns to the Poincare section after {p} "
+                          f"loop{'s' if p > 1 else ''}", period_s=period_s, period_loops=p,
+                          **common)
+    if math.isfinite(lam):
+        return RegimeCall("quasi_periodic", True, 0.5 + 0.5 * min(1.0, err / th.section_tolerance - 1.0),
+                          f"no return to the section, lambda_1 = {lam:.3g} +- {ci:.2g} 1/s "
+                          f"holds 0", **common)
+    maxima, minima = ext_val[is_max], ext_val[~is_max]
+    parts = [v for v in (maxima, minima) if v.size >= 16]
+    k01 = float(np.mean([zero_one_test(v) for v in parts])) if parts else 0.0
+    stats["k_01"] = k01
+    if k01 > th.chaos_k:
+        return RegimeCall("chaotic", True, min(0.6, _confidence((k01 - th.chaos_k) / (1 - th.chaos_k))),
+                          f"no lambda_1 measured; 0-1 test K = {k01:.2f} (provisional)", **common)
+    return RegimeCall("quasi_periodic", True, 0.5, f"no return to the section, 0-1 test "
+                      f"K = {k01:.2f}, no lambda_1 measured", **common)
+
+
+def lyapunov_of_record(ss, nonlinearity, x0, duration_s: float, sample_rate_hz: float,
+                       settle_fraction: float = 0.5, bound_rad: float = math.inf):
+    """lambda_1 with its interval over the analysed window [settle_fraction T, T] of the run
+    from the state x0 (n_states,): the exact tangent map along the same trajectory
+    (flutter_sim.analysis.lyapunov.TangentMap). Returns a LyapunovResult."""
+    from flutter_sim.analysis.lyapunov import TangentMap
+
+    tm = TangentMap(ss, nonlinearity, 1.0 / float(sample_rate_hz))
+    return tm.exponents(x0, float(duration_s), transient_s=settle_fraction * float(duration_s),
+                        amplitude_bound_rad=bound_rad)
+
+
+def classify_case(model, airspeed_m_s: float, freeplay_rad: float, alpha0_rad: float,
+                  duration_s: float, *, air_density_kg_m3: float = 1.225,
+                  structural_damping: float | None = None, sample_rate_hz: float = 2000.0,
+                  preload_rad: float = 0.0, settle_fraction: float = 0.5,
+                  lyapunov: bool = True, return_record: bool = False):
+    """Run the paper's case (rigid pitch alpha0 [rad], freeplay half-gap s [rad], no inputs)
+    for duration_s [s] and call it (:func:`classify_record`, lambda_1 over the analysed
+    window from the tangent map). Returns the RegimeCall, or (call, time_s, pitch_rad) with
+    return_record. The quiet twin of a forced run, and the settled label of the node."""
+    from flutter_sim.analysis.conditions import flight_mach, outer_region_growth_rate
+    from flutter_sim.dynamics.nonlinearity import Freeplay
+    from flutter_sim.dynamics.simulator import FlightCondition, Simulator
+
+    u = float(airspeed_m_s)
+    s = float(freeplay_rad)
+    hinge = Freeplay(float(model.basis.k_alpha), s, preload_rad=float(preload_rad))
+    bound = divergence_bound_rad(alpha0_rad, s)
+    sim = Simulator(model, FlightCondition(u, air_density_kg_m3, mach=flight_mach(model, u)),
+                    hinge, sample_rate_hz=sample_rate_hz, initial_pitch_rad=alpha0_rad,
+                    structural_damping=structural_damping, amplitude_bound_rad=bound)
+    x0 = np.array(sim.state, dtype=float)
+    n = int(round(duration_s * sim.sample_rate_hz)) + 1
+    block = sim.advance(n)
+    outer = outer_region_growth_rate(model, u, air_density_kg_m3, structural_damping)
+    linear = s == 0.0 and preload_rad == 0.0
+    lyap = None
+    if lyapunov and not block.diverged and len(block) >= 16:
+        lyap = lyapunov_of_record(sim.ss, hinge, x0, float(block.time_s[-1]),
+                                  sim.sample_rate_hz, settle_fraction)
+    call = classify_record(block.time_s, block.pitch_rad, freeplay_rad=s,
+                           initial_pitch_rad=alpha0_rad, diverged=bool(block.diverged),
+                           linear=linear, lyapunov=lyap, outer_growth_1_s=outer,
+                           settle_fraction=settle_fraction)
+    if return_record:
+        return call, block.time_s, block.pitch_rad
+    return call
+
+
+#: how long the node's quiet twin runs [s] (the settled label): 2 T of the acceptance grid
+SETTLED_TWIN_S = 16.0
+
+
+def settled_label(model, airspeed_m_s: float, air_density_kg_m3: float, freeplay_rad: float,
+                  alpha0_rad: float, *, structural_damping: float | None = None,
+                  preload_rad: float = 0.0, duration_s: float = SETTLED_TWIN_S,
+                  sample_rate_hz: float = 2000.0) -> RegimeCall:
+    """The node's settled label at its current condition in one call: the quiet twin (the
+    unforced run from the rigid pitch alpha0) classified by :func:`classify_case`. About
+    0.5-2 s of CPU for 16 s (run it off the publishing thread)."""
+    return classify_case(model, airspeed_m_s, freeplay_rad, alpha0_rad, duration_s,
+                         air_density_kg_m3=air_density_kg_m3,
+                         structural_damping=structural_damping, preload_rad=preload_rad,
+                         sample_rate_hz=sample_rate_hz)
 
 
 class RegimeMonitor:
