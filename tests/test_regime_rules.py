@@ -16,6 +16,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from flutter_sim.analysis.conditions import outer_region_growth_rate
+from flutter_sim.analysis.regimes import SETTLED_REGIMES
 from flutter_sim.analysis.sweep import SweepSettings, regime_map, run_case
 
 
@@ -50,10 +51,11 @@ def test_gap_0p05_at_140_is_a_bounded_limit_cycle_growing_toward_the_flutter_spe
 GAPS = (0.05, 0.2, 0.6, 1.0)
 SPEEDS = (130.0, 140.0, 145.0, 150.0, 155.0)
 EXTRA = ((0.6, 160.0), (0.8, 160.0))
-#: cases that escape after the shortest record: (gap ratio, airspeed) -> escape time [s]
-#: (transient chaos above U_f, measured with the exact integrator, 2 kHz, alpha0 = 0.1 deg, one
-#: BLAS thread; chaos amplifies round-off, so another BLAS build may move these times)
-ESCAPING_LATER = {(0.8, 160.0): 10.80}
+#: (transient chaos above U_f escapes at a time that round-off moves -- chaos amplifies it: the
+#: (0.8, 160) case escaped at 10.80 s on one BLAS build and at 3.44 s on another -- so an
+#: escape is not pinned to a time: a record that escapes is divergent, every longer record
+#: sees the same escape at the same time, and every shorter one that ends before it is not
+#: divergent)
 
 
 def test_settled_calls_do_not_depend_on_the_record_length(fm_model, fm_flutter_speed):
@@ -81,14 +83,19 @@ def test_settled_calls_do_not_depend_on_the_record_length(fm_model, fm_flutter_s
                 assert c.regime != "divergent" and not c.diverged, (key, c)
             if c.diverged:
                 assert c.regime == "divergent" and c.escape_time_s <= c.simulated_s + 1e-9
-        if key in ESCAPING_LATER:
-            t_esc = ESCAPING_LATER[key]
-            assert calls[0].regime != "divergent", (key, calls[0])
-            assert calls[1].regime == calls[2].regime == "divergent"
-            assert calls[1].escape_time_s == pytest.approx(t_esc, abs=0.05)
+        escaped = [c for c in calls if c.diverged]
+        if escaped and not calls[0].diverged:
+            # a visible escape after the shortest record: named, and the same in every record
+            # long enough to see it
+            t_esc = escaped[0].escape_time_s
+            for c in calls:
+                if c.simulated_s >= t_esc - 1e-9:
+                    assert c.diverged and c.escape_time_s == pytest.approx(t_esc), (key, c)
+                else:
+                    assert c.regime != "divergent", (key, c)
             continue
         assert len({c.regime for c in calls}) == 1, (key, [(c.regime, c.stop) for c in calls])
-    assert regimes == {"damped", "lco", "chaotic", "divergent"}
+    assert {"damped", "lco", "chaotic", "divergent"} <= regimes <= set(SETTLED_REGIMES)
 
 
 def test_cases_just_below_the_flutter_speed_are_never_divergent(fm_model, fm_flutter_speed):

@@ -146,8 +146,10 @@ def test_estimate_fields():
     est = classify_response(T, 0.01 * np.sin(W0 * T))
     assert isinstance(est, RegimeEstimate) and est.regime in REGIMES
     d = est.to_dict()
+    # the monitor's settled fields (issue 15) extend the record; the window call is not settled
     assert set(d) == {"regime", "amplitude_rad", "frequency_hz", "growth_rate_1_s", "confidence",
-                      "statistics"}
+                      "statistics", "settled", "settled_regime", "forced", "unforced_regime"}
+    assert not d["settled"] and not d["forced"]
 
 
 # ----------------------------------------------------------------------------- sliding window

@@ -23,6 +23,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import typical_section as ts  # noqa: E402
 
+from flutter_sim.analysis.regimes import SETTLED_REGIMES  # noqa: E402
 from flutter_sim.analysis.sweep import (SweepSettings, divergence_speeds, parse_range,  # noqa: E402
                                parse_values, regime_counts, regime_map, run_case,
                                write_divergence_csv, write_divergence_json, write_map_csv,
@@ -167,8 +168,13 @@ def test_fin_divergence_speed_tends_to_linear_and_rises_with_gap(fin_model, fin_
     # gap 0 is the linear system: within the bisection tolerance plus the slow growth just
     # above the flutter point that 1 s cannot resolve
     assert fin_flutter_speed - 1.0 <= u0 <= fin_flutter_speed + 2.0
+    # README Fig. 10: 152.5-153.5 m/s at gap 0.2. Main bisected to 145.0 m/s because a chaotic
+    # motion of constant envelope (max |alpha| 4.7-5.0e-4 rad over 32 s at 145 m/s) was called
+    # divergent: one 3 % envelope fluctuation at 8 s counted as growth and was extrapolated to
+    # large amplitude; the settled call needs a significant exponential trend
     assert u2 > u0 + 5.0
-    assert len(curve.evaluations) == 2 and all(r in ("damped", "lco", "chaotic", "divergent")
+    assert 150.0 <= u2 <= 155.0
+    assert len(curve.evaluations) == 2 and all(r in SETTLED_REGIMES
                                                for _, r in curve.evaluations[1])
     write_divergence_csv(curve, tmp_path / "d.csv")
     data = json.loads(write_divergence_json(curve, tmp_path / "d.json").read_text())

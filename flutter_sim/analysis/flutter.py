@@ -65,8 +65,9 @@ class FlutterResult:
     """A linear flutter point and the curves behind it.
 
     speed_m_s, frequency_hz, reduced_frequency (k = omega b / U): NaN when no flutter was found
-    in the range searched. mode: index of the branch/mode that goes unstable (vg, pk), of the
-    unstable pole in the sorted pole list (eig); -1 for none.
+    in the range searched. mode: index (0-based, into the curves' columns) of the branch/mode
+    that goes unstable (vg, pk), of the unstable pole in the sorted pole list (eig); -1 for
+    none. to_dict() reports it counted from 1 ("mode": 1 = the first branch; 0 = none).
     curves (for plots/flutter.py):
       vg:  reduced_frequency (nk,), airspeed_m_s (nk, N), damping_g (nk, N), frequency_hz (nk, N)
       pk:  airspeed_m_s (nU,), damping_g (nU, N), frequency_hz (nU, N), reduced_frequency (nU, N)
@@ -89,7 +90,7 @@ class FlutterResult:
         """Plain JSON-able summary (no curves)."""
         return {"method": self.method, "speed_m_s": _num(self.speed_m_s),
                 "frequency_hz": _num(self.frequency_hz),
-                "reduced_frequency": _num(self.reduced_frequency), "mode": int(self.mode),
+                "reduced_frequency": _num(self.reduced_frequency), "mode": int(self.mode) + 1,
                 "air_density_kg_m3": float(self.air_density_kg_m3)}
 
 
@@ -627,8 +628,11 @@ class GroundTruth:
 
     modes_gap_closed: modes with the hinge spring k_alpha (the fin outside its freeplay gap);
     modes_gap_open: modes with k_alpha = 0 (inside the gap); both lowest frequency first.
-    flutter_mode: index in modes_gap_closed of the mode that flutters: the one nearest in
-    frequency to the flutter frequency (the least damped one when there is no flutter point).
+    flutter_mode: index (0-based, for modes_gap_closed[...]) of the mode that flutters: the one
+    nearest in frequency to the flutter frequency (the least damped one when there is no
+    flutter point); flutter_mode_number is the same mode counted from 1, as every output
+    (to_dict, key_values, the CLI, the node's ground_truth topic) and the config's
+    reference_mode count it.
     flutter_speed_m_s, flutter_frequency_hz: the linear flutter point (state-space poles, the
     model the simulator integrates) at this density and damping; NaN when none below the scan.
     margin_m_s = U_f - U (> 0: below flutter)."""
@@ -652,12 +656,19 @@ class GroundTruth:
                                   for m in self.modes_gap_closed]))
         return int(np.argmin([m.damping_ratio for m in self.modes_gap_closed]))
 
+    @property
+    def flutter_mode_number(self) -> int:
+        """The flutter mode counted from 1 (mode 1 = the lowest frequency)."""
+        return self.flutter_mode + 1
+
     def to_dict(self) -> dict:
+        """JSON-ready; flutter_mode counts from 1 (as config reference_mode and the modes'
+        numbers in key_values)."""
         return {"airspeed_m_s": self.airspeed_m_s, "air_density_kg_m3": self.air_density_kg_m3,
                 "damping_ratio": self.damping_ratio,
                 "flutter_speed_m_s": _num(self.flutter_speed_m_s),
                 "flutter_frequency_hz": _num(self.flutter_frequency_hz),
-                "margin_m_s": _num(self.margin_m_s), "flutter_mode": self.flutter_mode,
+                "margin_m_s": _num(self.margin_m_s), "flutter_mode": self.flutter_mode_number,
                 "modes_gap_closed": [m.to_dict() for m in self.modes_gap_closed],
                 "modes_gap_open": [m.to_dict() for m in self.modes_gap_open]}
 
@@ -669,7 +680,7 @@ class GroundTruth:
         d = self.to_dict()
         out = [(k, d[k]) for k in ("airspeed_m_s", "air_density_kg_m3", "damping_ratio",
                                    "flutter_speed_m_s", "flutter_frequency_hz", "margin_m_s")]
-        out.append(("flutter_mode", float(self.flutter_mode + 1)))
+        out.append(("flutter_mode", float(self.flutter_mode_number)))
         for label, modes in (("gap_closed", self.modes_gap_closed), ("gap_open", self.modes_gap_open)):
             for i, m in enumerate(modes, start=1):
                 out.append((f"{label}/mode_{i}/frequency_hz", m.frequency_hz))

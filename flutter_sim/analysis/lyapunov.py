@@ -370,7 +370,8 @@ def freeplay_case_exponents(model, airspeed_m_s: float, freeplay_rad: float,
                             progress=None) -> LyapunovResult:
     """Exponents of one case of the fin (the paper's start: rigid pitch alpha0, freeplay half
     gap s, Eq. 12), as the sweeps run it. transient_s: default half the record;
-    amplitude_bound_rad: default 50 max(alpha0, s) (the sweeps' bound)."""
+    amplitude_bound_rad: default flutter_sim.analysis.regimes.divergence_bound_rad (the bound
+    of simulate, the sweeps and the node)."""
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.statespace import aeroelastic_state_space
     from flutter_sim.analysis.conditions import model_at_flight_mach
@@ -383,10 +384,34 @@ def freeplay_case_exponents(model, airspeed_m_s: float, freeplay_rad: float,
     x0 = np.zeros(ss.n_states)
     nm = ss.n_modes
     x0[nm:2 * nm] = model.rigid_pitch_coordinates(alpha0_rad)
-    bound = 50.0 * max(alpha0_rad, freeplay_rad) if amplitude_bound_rad is None else amplitude_bound_rad
+    from flutter_sim.analysis.regimes import divergence_bound_rad
+
+    bound = (divergence_bound_rad(alpha0_rad, freeplay_rad) if amplitude_bound_rad is None
+             else amplitude_bound_rad)
     tr = 0.5 * duration_s if transient_s is None else transient_s
     return tm.exponents(x0, duration_s, n_exponents=n_exponents, transient_s=tr,
                         amplitude_bound_rad=bound, seed=seed, progress=progress)
+
+
+def exponents_to_precision(run, duration_s: float, ci_target_1_s: float,
+                           max_duration_s: float = 128.0) -> tuple[LyapunovResult, bool]:
+    """Run ``run(duration_s) -> LyapunovResult`` with the duration doubled until the 95 %
+    half-width of lambda_1 is at most ci_target_1_s [1/s] or the next duration would exceed
+    max_duration_s [s]. Returns the last result and whether the target was reached. The
+    half-width of a batch-means interval falls like 1 / sqrt(duration) for a mixing (chaotic)
+    motion, so each doubling narrows it by about 1 / sqrt(2)."""
+    if not (math.isfinite(ci_target_1_s) and ci_target_1_s > 0.0):
+        raise ValueError(f"ci_target_1_s = {ci_target_1_s!r} must be > 0")
+    if not (math.isfinite(max_duration_s) and max_duration_s >= duration_s > 0.0):
+        raise ValueError(f"max_duration_s = {max_duration_s!r} must be >= duration_s = "
+                         f"{duration_s!r} > 0")
+    d = float(duration_s)
+    while True:
+        res = run(d)
+        ok = math.isfinite(res.ci_1_s) and res.ci_1_s <= ci_target_1_s
+        if ok or res.diverged or 2.0 * d > max_duration_s:
+            return res, ok
+        d *= 2.0
 
 
 # --------------------------------------------------------------------------- Lorenz (smooth check)

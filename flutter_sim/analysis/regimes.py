@@ -43,7 +43,7 @@ about 1-2 ms (bench/bench_sweep.py reports it).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -66,8 +66,10 @@ __all__ = [
     "lyapunov_of_record",
 ]
 
-#: the four regime words, in the order the maps colour them
-REGIMES = ("damped", "lco", "chaotic", "divergent")
+#: the regime words, in the order the maps colour them: the paper's four, then quasi-periodic
+#: motion (no return to a Poincare section, lambda_1 = 0) and a forced response (inputs drive
+#: the fin); indices of the first four are unchanged
+REGIMES = ("damped", "lco", "chaotic", "divergent", "quasi_periodic", "forced")
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,12 @@ class RegimeEstimate:
     growth_rate_1_s: slope of log |extremum - mean| against time [1/s] (> 0 growing)
     confidence: 0..1, how far the deciding statistic lies from its threshold (0.5 = on it)
     statistics: the numbers behind the call (names in :func:`classify_response`)
+    settled: (RegimeMonitor) the call is the settled call of the record since the last change
+        (:func:`classify_record` on it agreed over the last checks): it will not change while
+        the condition holds
+    settled_regime: (RegimeMonitor) the latest settled call's word (None: none yet)
+    forced: (RegimeMonitor) the run is driven by inputs; unforced_regime: what the unforced
+        system does at this condition (from :meth:`RegimeMonitor.set_reference`; None: unknown)
     """
 
     regime: str
@@ -88,6 +96,10 @@ class RegimeEstimate:
     growth_rate_1_s: float
     confidence: float
     statistics: dict[str, float] = field(default_factory=dict)
+    settled: bool = False
+    settled_regime: str | None = None
+    forced: bool = False
+    unforced_regime: str | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -544,7 +556,7 @@ def large_amplitude_growth_rate(window_peaks_rad, window_s: float,
 
 #: every word a settled call can carry: the paper's four, then quasi-periodic motion (a torus:
 #: lambda_1 = 0, no return to the section) and a forced response (inputs drive the fin)
-SETTLED_REGIMES = REGIMES[:4] + ("quasi_periodic", "forced")
+SETTLED_REGIMES = REGIMES
 
 #: the runs count as divergent once |alpha| exceeds this many times max(alpha0, s) (the sweep's
 #: bound since the Fig. 9/10 maps; simulate and the node use the same rule)
@@ -974,7 +986,10 @@ class RegimeMonitor:
                  *, initial_s: float | None = None, initial_pitch_rad: float | None = None,
                  thresholds: RegimeThresholds | None = None, settle_s: float | None = None,
                  dwell_s: float = 0.25, min_updates: int = 3, hysteresis: float = 0.8,
-                 history: int = 10, majority: float = 0.6):
+                 history: int = 10, majority: float = 0.6, forced: bool = False,
+                 record_s: float = 32.0, settle_record_s: float = 8.0,
+                 settle_every_s: float = 1.0, settle_checks: int = 3,
+                 linear: bool | None = None, outer_growth_1_s: float | None = None):
         if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0.0):
             raise ValueError(f"RegimeMonitor: sample_rate_hz = {sample_rate_hz!r} must be > 0")
         if not (math.isfinite(window_s) and window_s > 0.0):
@@ -1013,6 +1028,24 @@ class RegimeMonitor:
         self._n_init = max(1, int(round(init * sample_rate_hz)))
         self._fixed_initial = None if initial_pitch_rad is None else abs(float(initial_pitch_rad))
         self._buf = np.zeros(2 * n)  # linear buffer, compacted when full: no per-call reallocation
+        for name, v in (("record_s", record_s), ("settle_record_s", settle_record_s),
+                        ("settle_every_s", settle_every_s)):
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"RegimeMonitor: {name} = {v!r} must be > 0")
+        if settle_record_s > record_s:
+            raise ValueError(f"RegimeMonitor: settle_record_s = {settle_record_s!r} must be <= "
+                             f"record_s = {record_s!r}")
+        if int(settle_checks) < 1:
+            raise ValueError(f"RegimeMonitor: settle_checks = {settle_checks!r} must be >= 1")
+        self._rec_n = int(round(record_s * sample_rate_hz))
+        self._settle_rec_n = max(16, int(round(settle_record_s * sample_rate_hz)))
+        self._settle_every_n = max(1, int(round(settle_every_s * sample_rate_hz)))
+        self._settle_checks = int(settle_checks)
+        self._linear = linear
+        self._outer = outer_growth_1_s
+        self._forced = bool(forced)
+        self._reference: RegimeCall | None = None
+        self._rec = np.zeros(2 * self._rec_n)
         self.reset()
 
     def reset(self, initial_pitch_rad: float | None = None) -> None:
@@ -1031,11 +1064,114 @@ class RegimeMonitor:
         self.published: str | None = None
         self.window: RegimeEstimate | None = None     # the latest window's own call
         self.last: RegimeEstimate | None = None       # the latest published estimate
+        self._reset_record()
+
+    # ----------------------------------------------------------------- the settled call
+    def _reset_record(self) -> None:
+        self._rec_len = 0
+        self._rec_seen = 0            # samples since the last change (the record's start)
+        self._rec_dropped = 0         # of which dropped off the front (record_s cap)
+        self._next_settle = self._settle_rec_n
+        self._calls: list[str] = []
+        self.settled_call: RegimeCall | None = None   # the latest batch call of the record
+        self.settled: bool = False
+
+    def set_forced(self, forced: bool) -> None:
+        """Inputs drive the run (turbulence, excitation, commands) or no longer do: the
+        published call is ``forced`` while they do (a driven fin is a forced response, not
+        chaos). A change restarts the record of the settled call."""
+        if bool(forced) != self._forced:
+            self._forced = bool(forced)
+            self._reset_record()
+
+    def set_reference(self, call: RegimeCall | None) -> None:
+        """The settled label of the current condition from its quiet twin
+        (:func:`settled_label`): its lambda_1 and interval feed the record's settled call (the
+        unforced run from alpha0 is the twin's trajectory), and a forced run reports its
+        regime as unforced_regime. None forgets it (call after a parameter change)."""
+        self._reference = call
+
+    def set_condition(self, *, linear: bool | None = None,
+                      outer_growth_1_s: float | None = None) -> None:
+        """What the model says about the current condition: linear hinge, and the outer
+        region's growth rate (< 0: below U_f, bounded response)."""
+        self._linear = linear
+        self._outer = outer_growth_1_s
+
+    def _append_record(self, block: np.ndarray) -> None:
+        m = self._rec_n
+        self._rec_seen += block.size
+        if block.size >= m:
+            self._rec[:m] = block[-m:]
+            self._rec_dropped = self._rec_seen - m
+            self._rec_len = m
+            return
+        if self._rec_len + block.size > self._rec.size:
+            keep = m - block.size
+            self._rec[:keep] = self._rec[self._rec_len - keep: self._rec_len]
+            self._rec_len = keep
+        self._rec[self._rec_len: self._rec_len + block.size] = block
+        self._rec_len += block.size
+        if self._rec_len > m:
+            # the record holds the latest record_s: the first samples fall off
+            drop = self._rec_len - m
+            self._rec[:m] = self._rec[drop: self._rec_len]
+            self._rec_len = m
+            self._rec_dropped += drop
+
+    def _settle(self, diverged: bool) -> None:
+        """Re-run the batch call on the record every settle_every_s once it is long enough."""
+        if self._rec_seen < self._next_settle and not diverged:
+            return
+        self._next_settle = self._rec_seen + self._settle_every_n
+        x = self._rec[: self._rec_len]
+        if x.size < 16:
+            return
+        t = (self._rec_dropped + np.arange(x.size)) / self.sample_rate_hz
+        ref = self._reference
+        lyap = None
+        if ref is not None and math.isfinite(ref.lyapunov_1_s):
+            lyap = (ref.lyapunov_1_s, ref.lyapunov_ci_1_s)
+        a0 = self._fixed_initial if self._fixed_initial is not None else self._initial
+        linear = self.freeplay_rad == 0.0 if self._linear is None else self._linear
+        call = classify_record(t, x, freeplay_rad=self.freeplay_rad, initial_pitch_rad=a0,
+                               diverged=diverged, linear=linear, lyapunov=lyap,
+                               outer_growth_1_s=self._outer, forced=self._forced,
+                               unforced=None if ref is None else ref.regime)
+        self.settled_call = call
+        self._calls = (self._calls + [call.regime])[-self._settle_checks:]
+        self.settled = bool(call.settled and len(self._calls) == self._settle_checks
+                            and all(c == call.regime for c in self._calls))
+
+    def _with_settled(self, est: RegimeEstimate | None) -> RegimeEstimate | None:
+        """The published estimate with the settled fields; once settled, the settled call's
+        word and confidence replace the live window's."""
+        call = self.settled_call
+        unforced = None if self._reference is None else self._reference.regime
+        if self._forced:
+            amp = est.amplitude_rad if est is not None else (
+                call.amplitude_rad if call is not None else float("nan"))
+            freq = est.frequency_hz if est is not None else float("nan")
+            stats = dict(est.statistics) if est is not None else {}
+            return RegimeEstimate("forced", amp, freq, 0.0, 1.0, stats, settled=self.settled,
+                                  settled_regime="forced" if self.settled else None,
+                                  forced=True, unforced_regime=unforced)
+        if est is None:
+            return None
+        if self.settled and call is not None:
+            return replace(est, regime=call.regime, confidence=call.confidence, settled=True,
+                           settled_regime=call.regime, unforced_regime=unforced)
+        return replace(est, settled=False,
+                       settled_regime=call.regime if call is not None else None,
+                       unforced_regime=unforced)
 
     def mark_change(self) -> None:
         """A live parameter change: the published call stands until a whole window lies after
-        it (the window before mixes two conditions)."""
+        it (the window before mixes two conditions); the settled call starts a new record
+        (and forgets the reference: set the new condition's with :meth:`set_reference`)."""
         self._eligible_from = max(self._eligible_from, self._seen + self._n)
+        self._reset_record()
+        self._reference = None
         self._pending, self._pending_samples, self._pending_updates = None, 0, 0
 
     def set_freeplay(self, freeplay_rad: float) -> None:
@@ -1084,10 +1220,19 @@ class RegimeMonitor:
         return cand, growing
 
     def update(self, pitch_block, diverged: bool = False) -> RegimeEstimate | None:
-        """Append pitch samples [rad] (1-D) and return the published estimate (or None)."""
+        """Append pitch samples [rad] (1-D) and return the published estimate (or None).
+
+        The estimate carries ``settled``: the batch call (:func:`classify_record`) of the
+        record since the last change (the latest record_s of it), re-run every
+        settle_every_s once settle_record_s of it are in, agreed over settle_checks runs and
+        settled itself; from then on the estimate's regime and confidence are that call's, so
+        the live label converges to the settled one. While forced (:meth:`set_forced`) the
+        regime is ``forced``."""
         block = np.asarray(pitch_block, dtype=float).ravel()
         if block.size:
             self._append(block)
+            self._append_record(block)
+        self._settle(bool(diverged or self._diverged))
         n_have = min(self._len, self._n)
         x = self._buf[self._len - n_have: self._len]
         a0 = self._fixed_initial if self._fixed_initial is not None else self._initial
@@ -1106,9 +1251,9 @@ class RegimeMonitor:
                              growing=0.0, agreement=1.0, held=0.0)
                 self.last = RegimeEstimate("divergent", est.amplitude_rad, est.frequency_hz,
                                            est.growth_rate_1_s, 1.0, stats)
-            return self.last
+            return self._publish(self.last)
         if self._seen < self._eligible_from or n_have < self._n:
-            return self.last
+            return self._publish(self.last)
         t = np.arange(n_have) / self.sample_rate_hz
         est = _classify(t, x, 0, a0, self.freeplay_rad, False, self.thresholds)
         self.window = est
@@ -1129,13 +1274,18 @@ class RegimeMonitor:
                 self.published = cand
                 self._pending, self._pending_samples, self._pending_updates = None, 0, 0
         if self.published is None:
-            return None
+            return self._publish(None)
         agree = [c for r, c in self._history if r == self.published]
         agreement = len(agree) / len(self._history)
         confidence = float(np.mean(agree)) * agreement if agree else 0.0
         stats = dict(est.statistics, window_regime=float(REGIMES.index(est.regime)),
                      growing=float(growing), agreement=agreement,
                      held=float(cand != self.published))
-        self.last = RegimeEstimate(self.published, est.amplitude_rad, est.frequency_hz,
-                                   est.growth_rate_1_s, confidence, stats)
-        return self.last
+        return self._publish(RegimeEstimate(self.published, est.amplitude_rad, est.frequency_hz,
+                                            est.growth_rate_1_s, confidence, stats))
+
+    def _publish(self, est: RegimeEstimate | None) -> RegimeEstimate | None:
+        out = self._with_settled(est)
+        if out is not None:
+            self.last = out
+        return out

@@ -30,7 +30,9 @@ import numpy as np
 
 from flutter_sim.analysis.conditions import flight_mach, outer_region_growth_rate
 from flutter_sim.analysis.executors import execute, write_csv, write_json
-from flutter_sim.analysis.regimes import REGIMES, classify_response, large_amplitude_growth_rate
+from flutter_sim.analysis.regimes import (SETTLED_REGIMES, RegimeCall, classify_record,
+                                         classify_response, DIVERGENCE_BOUND_FACTOR,
+                                         large_amplitude_growth_rate, lyapunov_of_record)
 
 __all__ = [
     "SweepSettings",
@@ -66,16 +68,16 @@ class SweepSettings:
     to the next (and the change itself no longer changes by more); settle_checks: ... and the
     regime call is the same for this many consecutive checks (a check every half window);
     integrator: 'exact' | 'reference'; structural_damping: zeta (None: the model's);
-    lyapunov_s: the largest Lyapunov exponent of a bounded, sustained response is measured
-    over this time [s] from the last state of the record (flutter_sim.analysis.lyapunov; 0: not) and
-    decides lco against chaotic (see :func:`run_case`).
+    lyapunov_s: > 0 measures the largest Lyapunov exponent with its 95 % interval over the last
+    half of the record (the exact tangent map; flutter_sim.analysis.lyapunov), which the
+    settled call uses (chaotic only with lambda_1 > 0 beyond its interval); 0: not measured.
     """
 
     alpha0_rad: float = math.radians(0.1)
     duration_s: float = 1.0
     sample_rate_hz: float = 2000.0
     air_density_kg_m3: float = 1.225
-    bound_factor: float = 50.0
+    bound_factor: float = DIVERGENCE_BOUND_FACTOR
     settle_fraction: float = 0.5
     integrator: str = "exact"
     structural_damping: float | None = None
@@ -134,7 +136,10 @@ class CaseResult:
     outer_growth_1_s: the largest real part of the eigenvalues of the outer linear region (the
     hinge spring k_alpha closed in) [1/s]: below 0 (U below the linear flutter speed) every
     response is bounded and the case is never divergent; lyapunov_1_s: the largest Lyapunov
-    exponent [1/s] over settings.lyapunov_s after the record (NaN: not measured)."""
+    exponent [1/s] over the last half of the record (NaN: not measured) and lyapunov_ci_1_s the
+    half-width of its 95 % interval; period_s, period_loops: the limit cycle's period [s] and
+    loops per period (lco; NaN, 0 otherwise); decay_rate_1_s: damped cases' decay rate [1/s];
+    settled, reason: from the settled call (flutter_sim.analysis.regimes.RegimeCall)."""
 
     airspeed_m_s: float
     gap_ratio: float
@@ -152,6 +157,12 @@ class CaseResult:
     escape_time_s: float = float("nan")
     outer_growth_1_s: float = float("nan")
     lyapunov_1_s: float = float("nan")
+    lyapunov_ci_1_s: float = float("nan")
+    period_s: float = float("nan")
+    period_loops: int = 0
+    decay_rate_1_s: float = float("nan")
+    settled: bool = False
+    reason: str = ""
 
     def to_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -267,21 +278,20 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
       the call stands, stop = 'settled'. For the linear hinge (gap ratio 0) a steadily
       growing envelope (changes above settle_tolerance that differ by less than it) called
       divergent settle_checks times has settled too: a linear system cannot saturate;
-    * max_duration_s is reached, stop = 'max_duration'. If the envelope is no longer growing
-      (change below settle_tolerance) the most frequent call of the last four checks stands
-      (ties: the latest). If it is still growing, growth alone does not decide: the growth
-      rate extrapolated to infinite amplitude (large_amplitude_growth_rate on the window peaks
-      of the run's second half) does. sigma_inf > 0 is a growth that never saturates:
-      ``divergent``; sigma_inf <= 0 is a growth that dies away at a finite amplitude: the
-      latest window call if it is lco or chaotic, else ``lco``. Both extrapolated calls get a
-      confidence of at most 0.75 (0.5 + 0.25 min(1, |sigma_inf| / (3 standard errors))).
+    * max_duration_s is reached, stop = 'max_duration'.
 
-    What the model knows overrides the windows: below the linear flutter speed (the outer
-    region stable, outer_region_growth_rate < 0) the response is bounded, so the run has no
-    amplitude bound, a growing window is growth toward a limit cycle (called ``lco``) and the
-    case is never ``divergent``. Above it, ``divergent`` needs the trajectory to leave the
-    amplitude bound (escape_time_s says when) or, at max_duration_s, an envelope still growing
-    at a positive extrapolated large-amplitude rate.
+    The windows only decide when to stop. The case's call is the settled call
+    (flutter_sim.analysis.regimes.classify_record, the classifier of simulate and bag
+    analysis) on the last half of the whole record, with lambda_1 and its interval over the
+    same half: escape -> divergent; decaying swings -> damped; lambda_1 > 0 beyond its interval
+    -> chaotic; a return to the Poincare section -> lco with its period; else quasi_periodic.
+    An envelope still growing without escape (a significant exponential trend, not the
+    fluctuation of a chaotic envelope) is, below the linear flutter speed (outer region
+    stable, outer_region_growth_rate < 0: the response is bounded), growth toward a limit
+    cycle: ``lco``; above it the growth rate extrapolated to infinite amplitude
+    (large_amplitude_growth_rate on the window peaks of the run's second half) decides:
+    sigma_inf > 0 ``divergent``, else ``lco`` (confidence 0.5 + 0.25 min(1, |sigma_inf| / 3
+    standard errors)).
 
     Deterministic: the same settings give the same samples and the same decisions.
     """
@@ -304,7 +314,9 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
     # With the outer region stable the response is bounded (see outer_region_growth_rate): no
     # amplitude bound is needed, and none is hit by a long growth toward a large limit cycle.
     bounded = outer < 0.0
-    bound = math.inf if bounded else settings.bound_factor * max(a0, s)
+    # one bound for simulate, the sweep and the node (regimes.divergence_bound_rad at the
+    # default factor); below U_f the response is bounded and far below it
+    bound = settings.bound_factor * max(a0, s)
     sim = Simulator(model, FlightCondition(u, settings.air_density_kg_m3, mach=flight_mach(model, u)),
                     hinge,
                     sample_rate_hz=settings.sample_rate_hz, initial_pitch_rad=a0,
@@ -320,31 +332,43 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
     n = len(first)
     pitch[:n] = first.pitch_rad
 
+    x0 = np.array(sim.state, dtype=float)
+
     def result(est, stop: str, sigma_inf: float = float("nan"), regime: str | None = None,
                confidence: float | None = None) -> CaseResult:
+        """The settled call (flutter_sim.analysis.regimes.classify_record, the classifier
+        simulate and bag analysis use) on the last half of the record, lambda_1 with its
+        interval over the same half from the exact tangent map along the same trajectory."""
         t_end = (n - 1) / rate if n else 0.0
-        regime = regime or est.regime
-        lam = float("nan")
-        if (not sim.diverged and not linear and settings.lyapunov_s > 0.0
-                and settings.integrator == "exact"
-                and (regime in ("lco", "chaotic") or (regime == "damped" and not bounded))):
-            # the dynamics decide: a positive largest exponent is chaos, ~0 a limit cycle
-            threshold = LYAPUNOV_CHAOS_FRACTION * (est.frequency_hz if est.frequency_hz > 0.0
-                                                   else 50.0)
-            lam = _largest_exponent(sim, hinge, settings.lyapunov_s)
-            if threshold < lam < 5.0 * threshold:
-                # ambiguous: a limit cycle still converging slowly (near U_f) also stretches
-                # its tangent vectors; a longer average decides (chaos here: lambda > 0.2 f)
-                lam = _largest_exponent(sim, hinge, 4.0 * settings.lyapunov_s)
-            if lam > threshold:
-                regime = "chaotic"
-            elif regime == "chaotic":
-                regime = "lco"
-        return CaseResult(u, g, s, regime, est.amplitude_rad, est.frequency_hz,
-                          est.growth_rate_1_s, est.confidence if confidence is None else confidence,
-                          bool(sim.diverged), t_end,
-                          float(est.statistics.get("k_01", float("nan"))), stop, sigma_inf,
-                          t_end if sim.diverged else float("nan"), outer, lam)
+        lam = None
+        if (not sim.diverged and settings.lyapunov_s > 0.0 and settings.integrator == "exact"
+                and n >= 16):
+            lam = lyapunov_of_record(sim.ss, hinge, x0, t_end, rate, 0.5)
+        if n >= 16:
+            call = classify_record(np.arange(n) / rate, pitch[:n], freeplay_rad=s,
+                                   initial_pitch_rad=a0, diverged=bool(sim.diverged),
+                                   linear=linear, lyapunov=lam, outer_growth_1_s=outer)
+        else:
+            call = RegimeCall("divergent", True, 1.0, "escaped at once")
+        word, conf = call.regime, call.confidence
+        if word == "divergent" and not sim.diverged:
+            # growth without an escape: the growth rate extrapolated to large amplitude
+            # decides whether it ever saturates (large_amplitude_growth_rate)
+            peaks = _window_peaks(pitch, max(n // 2, n_min), n, step_n)
+            if bounded:
+                word = "lco"
+            elif peaks.size >= 4 and np.all(peaks > 0.0):
+                sigma_inf, se = large_amplitude_growth_rate(peaks, step_n / rate, s)
+                conf = 0.5 + 0.25 * min(1.0, abs(sigma_inf) / (3.0 * se) if se > 0 else 1.0)
+                word = "divergent" if (sigma_inf > 0.0 or linear) else "lco"
+        lam_v = call.lyapunov_1_s
+        return CaseResult(u, g, s, word, call.amplitude_rad, call.frequency_hz,
+                          call.growth_rate_1_s, conf, bool(sim.diverged), t_end,
+                          float(est.statistics.get("k_01", float("nan"))) if est else float("nan"),
+                          stop, sigma_inf, t_end if sim.diverged else float("nan"), outer, lam_v,
+                          call.lyapunov_ci_1_s, call.period_s, call.period_loops,
+                          call.decay_rate_1_s, bool(call.settled and word == call.regime),
+                          call.reason)
 
     def classify(lo: int, hi: int, **kw):
         est = classify_response(np.arange(lo, hi) / rate, pitch[lo:hi], freeplay_rad=s,
@@ -355,10 +379,11 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
         return est
 
     def bound_hit() -> CaseResult:
-        if n < 8:
+        if n < 16:
             t_end = (n - 1) / rate if n else 0.0
             return CaseResult(u, g, s, "divergent", bound, float("nan"), float("nan"), 1.0, True,
-                              t_end, float("nan"), "bound", float("nan"), t_end, outer)
+                              t_end, float("nan"), "bound", float("nan"), t_end, outer,
+                              reason="the run left the amplitude bound (escape)")
         # inside the first duration_s: as a fixed-length record; later: the trailing window
         later = n > n_min
         lo = n - n_tail if later else 0
@@ -368,6 +393,7 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
 
     # the first classification: the record of duration_s as a fixed-length sweep sees it
     n_tail = n_min - min(int(settings.settle_fraction * n_min), n_min - 8)
+    step_n = max(n_tail // 2, 8)
     if sim.diverged:
         return bound_hit()
     est = classify(0, n, settle_fraction=settings.settle_fraction)
@@ -397,43 +423,9 @@ def run_case(model, airspeed_m_s: float, gap_ratio: float,
         calls.append(classify(lo, n, settle_fraction=0.0))
         changes.append(_envelope_change(pitch, n, step))
 
-    last = calls[-1]
-    if not changes[-1] >= tol:      # not growing (NaN: too short to tell): the calls stand
-        recent = [c.regime for c in calls[-4:]]
-        # divergence needs an escape: a window that grew without one is not divergence
-        best = max([r for r in REGIMES if r != "divergent" or r not in recent or
-                    all(c == "divergent" for c in recent)],
-                   key=lambda r: (recent.count(r), _last_index(recent, r)))
-        chosen = [c for c in calls[-4:] if c.regime == best][-1]
-        return result(chosen, "max_duration")
-    # still growing at max_duration_s: extrapolate the growth rate to large amplitude
-    peaks = _window_peaks(pitch, max(n // 2, n_min), n, step)
-    if peaks.size < 4 or not np.all(peaks > 0.0):
-        return result(last, "max_duration")
-    sigma, se = large_amplitude_growth_rate(peaks, step / rate, s)
-    margin = abs(sigma) / (3.0 * se) if se > 0.0 else 1.0
-    confidence = 0.5 + 0.25 * min(1.0, margin)
-    if sigma > 0.0 and not bounded and last.regime != "chaotic":
-        # a steady growth toward the linear rate; a chaotic envelope's trend says nothing
-        return result(last, "max_duration", sigma, "divergent", confidence)
-    regime = last.regime if last.regime in ("lco", "chaotic") else "lco"
-    return result(last, "max_duration", sigma, regime, confidence)
-
-
-#: chaos when the largest Lyapunov exponent exceeds this fraction of the frequency [Hz] in 1/s
-#: (a limit cycle's is 0; measured ones are within 0.01 f, chaotic fin cases 0.2 f and more;
-#: between 1 and 5 times it the exponent is measured again over a 4x longer time)
-LYAPUNOV_CHAOS_FRACTION = 0.02
-
-
-def _largest_exponent(sim, hinge, duration_s: float) -> float:
-    """Largest Lyapunov exponent [1/s] over duration_s from the simulator's current state (the
-    tangent vector aligns over the first quarter, which is not averaged)."""
-    from flutter_sim.analysis.lyapunov import TangentMap
-
-    tm = TangentMap(sim.ss, hinge, sim.sample_period_s)
-    r = tm.exponents(sim.state, duration_s, transient_s=0.25 * duration_s)
-    return r.fitted_largest_1_s if math.isfinite(r.fitted_largest_1_s) else r.largest_1_s
+    # max_duration_s reached: the settled call decides (a growth without escape is
+    # extrapolated to large amplitude inside result())
+    return result(calls[-1], "max_duration")
 
 
 def _window_peaks(pitch: np.ndarray, lo: int, n: int, step: int) -> np.ndarray:
@@ -491,10 +483,6 @@ def _linear_growth_settled(calls: list, changes: list, checks: int, tol: float) 
     if not all(math.isfinite(c) and c >= tol for c in recent):
         return False
     return max(recent) - min(recent) < tol
-
-
-def _last_index(items: list, value) -> int:
-    return max((i for i, v in enumerate(items) if v == value), default=-1)
 
 
 def _bisect_divergence(model, gap_ratio: float, lo: float, hi: float, tol: float,
@@ -570,7 +558,8 @@ def divergence_speeds(model, gap_ratios, speed_range_m_s: tuple[float, float],
 _CSV_FIELDS = ("gap_ratio", "airspeed_m_s", "freeplay_rad", "regime", "amplitude_rad",
                "frequency_hz", "growth_rate_1_s", "confidence", "diverged", "simulated_s", "k_01",
                "stop", "large_amplitude_growth_1_s", "escape_time_s", "outer_growth_1_s",
-               "lyapunov_1_s")
+               "lyapunov_1_s", "lyapunov_ci_1_s", "period_s", "period_loops", "decay_rate_1_s",
+               "settled", "reason")
 
 
 def write_map_csv(result: RegimeMap, path: str | Path) -> Path:
@@ -592,7 +581,7 @@ def write_divergence_json(curve: DivergenceCurve, path: str | Path) -> Path:
 
 
 def regime_counts(result: RegimeMap) -> dict[str, int]:
-    """How many cases fell in each regime (all four keys present)."""
+    """How many cases fell in each regime (every SETTLED_REGIMES key present)."""
     grid = result.regime_grid()
-    return {r: int(np.count_nonzero(grid == r)) for r in REGIMES}
+    return {r: int(np.count_nonzero(grid == r)) for r in SETTLED_REGIMES}
 

@@ -1,6 +1,13 @@
-"""Offline analysis of a sim_node bag: per segment of constant parameters, the regime
-(flutter_sim.analysis.regimes.classify_response, the paper's words of Figs. 5-9), amplitude and
-frequency of the root pitch, beside the classification the node published live.
+"""Offline analysis of a sim_node bag: per segment of constant parameters, the settled regime
+(flutter_sim.analysis.regimes.classify_record, the classifier of simulate and the sweep),
+amplitude and frequency of the root pitch, beside the classification the node published live.
+
+A segment with turbulence, an excitation or an airspeed ramp in its parameters is ``forced``.
+Given the model (or ``twin=True``: built from the fin config the bag recorded), each segment is
+also run as its quiet twin (flutter_sim.analysis.regimes.classify_case: the same condition
+from the rigid pitch alpha0, no inputs, as long as the segment): its lambda_1 and interval
+feed the segment's call (the unforced node run from alpha0 is the twin's trajectory) and a
+forced segment reports the twin's call as unforced_regime.
 
 A segment starts at each ``run_events`` message (start, restart, reset, parameter change);
 a ``diverged`` event marks its segment divergent and does not start a new one.
@@ -15,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from flutter_sim.bag.reader import BagRun, read_bag
-from flutter_sim.analysis.regimes import classify_response
+from flutter_sim.analysis.regimes import classify_case, classify_record
 
 __all__ = ["Segment", "segment_run", "analyze_run", "analyze_bag"]
 
@@ -45,6 +52,15 @@ class Segment:
     confidence: float
     sim_start_s: float | None = None
     sim_end_s: float | None = None
+    settled: bool = False
+    reason: str = ""
+    period_s: float = math.nan
+    period_loops: int = 0
+    decay_rate_1_s: float = math.nan
+    lyapunov_1_s: float = math.nan
+    lyapunov_ci_1_s: float = math.nan
+    forced: bool = False
+    unforced_regime: str | None = None
 
     @property
     def samples(self) -> int:
@@ -97,8 +113,30 @@ def _sample_order(run: BagRun):
     return key, keys
 
 
-def analyze_run(run: BagRun) -> list[Segment]:
-    """Classify every segment of a bag already read."""
+def segment_forced(params: dict) -> bool:
+    """Inputs drive the segment: turbulence, an excitation or an airspeed ramp."""
+    return bool(str(params.get("turbulence_model", "none")) != "none"
+                or str(params.get("excitation_type", "none")) != "none"
+                or float(params.get("airspeed_rate", 0.0) or 0.0) > 0.0)
+
+
+def _twin(model, params: dict, duration_s: float):
+    """The quiet twin of a segment (classify_case), or None when it cannot run."""
+    u = float(params.get("airspeed", 0.0) or 0.0)
+    if model is None or u <= 0.0 or duration_s <= 0.01:
+        return None
+    a0 = math.radians(float(params.get("initial_pitch_deg", 0.1) or 0.1))
+    zeta = params.get("modal_damping_ratio")
+    return classify_case(model, u, math.radians(float(params.get("freeplay_deg", 0.0))), a0,
+                         duration_s, air_density_kg_m3=float(params.get("air_density", 1.225)),
+                         structural_damping=None if zeta is None else float(zeta),
+                         sample_rate_hz=float(params.get("sample_rate_hz", 2000.0)))
+
+
+def analyze_run(run: BagRun, model=None) -> list[Segment]:
+    """Classify every segment of a bag already read. model: the AeroelasticModel of the run
+    (None: no quiet twin, so no lambda_1: aperiodic motion is called by the 0-1 test,
+    provisionally)."""
     t = run.pitch.time_s
     x = run.pitch.pitch_rad
     out = []
@@ -115,25 +153,36 @@ def analyze_run(run: BagRun) -> list[Segment]:
         live_regime = live[-1] if live else None
         fp = math.radians(float(params.get("freeplay_deg", 0.0)))
         a0 = math.radians(float(params.get("initial_pitch_deg", 0.0)))
+        forced = segment_forced(params)
         if i1 - i0 >= _MIN_SAMPLES or diverged:
             ts, xs = t[i0:i1], x[i0:i1]
-            if ts.size < 8:  # diverged almost at once: nothing to analyse but the flag
-                est = classify_response(np.arange(8.0), np.full(8, np.inf), freeplay_rad=fp,
-                                        diverged=True)
-            else:
+            if sim is not None:
+                ts = sim[i0:i1]
+            if ts.size >= 16:
                 # time from the segment's start: stamps are ROS time (~1.8e9 s)
-                if sim is not None:
-                    ts = sim[i0:i1]
-                est = classify_response(ts - ts[0], xs, freeplay_rad=fp, diverged=diverged,
-                                        initial_pitch_rad=a0 if a0 else None)
+                twin = None if diverged else _twin(model, params, float(ts[-1] - ts[0]))
+                lyap = None
+                if twin is not None and not forced and math.isfinite(twin.lyapunov_1_s):
+                    lyap = (twin.lyapunov_1_s, twin.lyapunov_ci_1_s)
+                call = classify_record(ts - ts[0], xs, freeplay_rad=fp, diverged=diverged,
+                                       initial_pitch_rad=a0 if a0 else None,
+                                       linear=fp == 0.0, lyapunov=lyap, forced=forced,
+                                       unforced=twin)
+            else:   # diverged almost at once: nothing to analyse but the flag
+                from flutter_sim.analysis.regimes import RegimeCall
+
+                call = RegimeCall("divergent", True, 1.0, "the run left the amplitude bound",
+                                  forced=forced)
             seg = Segment(float(t0), float(t[i1 - 1]) if i1 > i0 else float(t0), i0, i1, event,
-                          params, diverged, live_regime, est.regime, est.amplitude_rad,
-                          est.frequency_hz, est.growth_rate_1_s, est.confidence,
-                          *_sim_span(sim, i0, i1))
+                          params, diverged, live_regime, call.regime, call.amplitude_rad,
+                          call.frequency_hz, call.growth_rate_1_s, call.confidence,
+                          *_sim_span(sim, i0, i1), call.settled, call.reason, call.period_s,
+                          call.period_loops, call.decay_rate_1_s, call.lyapunov_1_s,
+                          call.lyapunov_ci_1_s, call.forced, call.unforced_regime)
         else:
             seg = Segment(float(t0), float(t[i1 - 1]) if i1 > i0 else float(t0), i0, i1, event,
                           params, diverged, live_regime, None, math.nan, math.nan, math.nan, 0.0,
-                          *_sim_span(sim, i0, i1))
+                          *_sim_span(sim, i0, i1), forced=forced)
         out.append(seg)
     return out
 
@@ -144,10 +193,30 @@ def _sim_span(sim, i0: int, i1: int) -> tuple:
     return float(sim[i0]), float(sim[i1 - 1])
 
 
-def analyze_bag(bag: str | Path, plot_dir: str | Path | None = None) -> dict:
-    """Read and analyse a bag; optionally write the figures. JSON-ready summary."""
+def model_of_bag(run: BagRun):
+    """The AeroelasticModel of the run from the fin config the node recorded (MCAP metadata
+    flutter_sim.fin_config) and its basis parameter; None when the bag has no config."""
+    rec = run.metadata.get("flutter_sim.fin_config", {})
+    text = rec.get("yaml")
+    if not text:
+        return None
+    from flutter_sim.config import fin_config_from_mapping
+    from flutter_sim.config.yaml_file import load_yaml_text
+    from flutter_sim.system import build_aeroelastic_model
+
+    cfg = fin_config_from_mapping(load_yaml_text(text, "bag metadata flutter_sim.fin_config"))
+    return build_aeroelastic_model(cfg, str(run.parameters.get("basis", "fm") or "fm"))
+
+
+def analyze_bag(bag: str | Path, plot_dir: str | Path | None = None, *, model=None,
+                twin: bool = False) -> dict:
+    """Read and analyse a bag; optionally write the figures. JSON-ready summary. model: the
+    run's AeroelasticModel for the quiet twins; twin=True builds it from the bag's recorded
+    fin config (model_of_bag) when not given."""
     run = read_bag(bag)
-    segments = analyze_run(run)
+    if model is None and twin:
+        model = model_of_bag(run)
+    segments = analyze_run(run, model)
     summary = {
         "bag": str(Path(bag)),
         "message_counts": run.message_counts,

@@ -1,5 +1,8 @@
-"""``flutter-sim analyze BAG [--json] [--plot DIR] [--repair]``: regime, amplitude and
-frequency per segment of constant parameters of a sim_node bag."""
+"""``flutter-sim analyze BAG [--json] [--plot DIR] [--repair] [--twin]``: settled regime,
+amplitude and frequency per segment of constant parameters of a sim_node bag
+(flutter_sim.analysis.regimes.classify_record, as simulate and the sweep call them). ``--twin``
+runs each segment's quiet twin on the model of the fin config the bag recorded: lambda_1 with
+its interval for the call, and the unforced regime of forced segments."""
 
 from __future__ import annotations
 
@@ -15,6 +18,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("bag", help="rosbag2 bag directory written by sim_node")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--plot", metavar="DIR", help="write time history / phase / spectrum PNGs")
+    p.add_argument("--twin", action="store_true",
+                   help="run each segment's quiet twin (lambda_1, unforced regime)")
     add_repair_option(p)
     return p
 
@@ -23,19 +28,19 @@ def run(args) -> int:
     from flutter_sim.bag.analyze import analyze_bag
 
     repair_if_asked(args)
-    summary = analyze_bag(args.bag, plot_dir=args.plot)
+    summary = analyze_bag(args.bag, plot_dir=args.plot, twin=args.twin)
     if args.json:
         print(json.dumps(summary, indent=2, sort_keys=True))
         return 0
     print(f"{summary['bag']}: {summary['samples']} samples over {summary['duration_s']:.3f} s")
-    print(f"{'start_s':>9} {'end_s':>9} {'U m/s':>7} {'gap':>6} {'regime':>9} {'live':>9} "
+    print(f"{'start_s':>9} {'end_s':>9} {'U m/s':>7} {'gap':>6} {'regime':>14} {'live':>9} "
           f"{'amp deg':>9} {'f Hz':>7}")
     for s in summary["segments"]:
         amp = s["amplitude_deg"]
         f = s["frequency_hz"]
         gap = s["gap_ratio"]
         print(f"{s['start_s']:9.3f} {s['end_s']:9.3f} {s['airspeed_m_s'] or 0:7.1f} "
-              f"{gap if gap is not None else float('nan'):6.3f} {str(s['regime']):>9} "
+              f"{gap if gap is not None else float('nan'):6.3f} {str(s['regime']):>14} "
               f"{str(s['live_regime']):>9} {amp if amp is not None else float('nan'):9.4f} "
               f"{f if f is not None else float('nan'):7.2f}")
     for fig in summary.get("figures", []):

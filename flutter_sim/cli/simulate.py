@@ -49,8 +49,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     options.add_density(p)
     p.add_argument("--damping", type=float, metavar="ZETA",
                    help="modal damping ratio (default: the config's damping.modal_damping_ratio)")
-    p.add_argument("--bound-deg", type=float, default=math.degrees(0.5), metavar="B",
-                   help="stop as divergent when |alpha| exceeds B [deg] (default 28.6 = 0.5 rad)")
+    p.add_argument("--bound-deg", type=float, default=None, metavar="B",
+                   help="stop as divergent when |alpha| exceeds B [deg] (default: 50 x "
+                        "max(alpha0, s), the sweep's and the node's bound)")
     p.add_argument("--turbulence", choices=TURBULENCE_MODELS, default="none",
                    help="continuous vertical turbulence model (default none)")
     p.add_argument("--sigma", type=float, default=1.0, metavar="SIGMA",
@@ -94,6 +95,8 @@ def _check(args) -> None:
     for name in ("airspeed", "freeplay_deg", "preload_deg", "alpha0_deg", "duration",
                  "sample_rate", "density", "bound_deg"):
         v = getattr(args, name)
+        if v is None:
+            continue
         if not math.isfinite(v):
             raise ValueError(f"--{name.replace('_', '-')} {v!r}: must be finite")
     if args.airspeed < 0.0:
@@ -106,7 +109,7 @@ def _check(args) -> None:
         raise ValueError(f"--sample-rate {args.sample_rate!r}: must be > 0")
     if args.density < 0.0:
         raise ValueError(f"--density {args.density!r}: must be >= 0")
-    if args.bound_deg <= 0.0:
+    if args.bound_deg is not None and args.bound_deg <= 0.0:
         raise ValueError(f"--bound-deg {args.bound_deg!r}: must be > 0")
     if args.damping is not None and not 0.0 <= args.damping < 1.0:
         raise ValueError(f"--damping {args.damping!r}: must be in [0, 1)")
@@ -193,11 +196,53 @@ def write_csv(path, block) -> str:
     return str(path)
 
 
+def classify_run(model, args, block, *, x0, ss, hinge, clamped: bool, forced: bool):
+    """The settled call of this run (flutter_sim.analysis.regimes.classify_record, the
+    classifier the sweep and bag analysis use): lambda_1 over the record's last half from the
+    tangent map along the same trajectory (unforced hinged runs); a forced run gets
+    ``forced`` and the call of its quiet twin (the same condition, no inputs, from alpha0).
+    Returns (call, outer_growth_1_s)."""
+    from flutter_sim.analysis.conditions import outer_region_growth_rate
+    from flutter_sim.analysis.regimes import classify_case, classify_record, lyapunov_of_record
+
+    gap, alpha0 = math.radians(args.freeplay_deg), math.radians(args.alpha0_deg)
+    preload = math.radians(args.preload_deg)
+    linear = clamped or (gap == 0.0 and preload == 0.0)
+    if clamped:
+        # no pitch DOF: classify the first sensor's displacement (the linear fin)
+        signal = next(iter(block.sensors.values())).displacement_m
+        outer = None
+    else:
+        signal = block.pitch_rad
+        outer = outer_region_growth_rate(model, args.airspeed, args.density, args.damping)
+    if len(block) < 16:
+        from flutter_sim.analysis.regimes import RegimeCall
+
+        return RegimeCall("divergent" if block.diverged else "damped", False, 0.5,
+                          "record too short to classify", forced=forced), outer
+    unforced, lyap = None, None
+    if forced and not clamped:
+        twin_alpha0 = alpha0 if alpha0 != 0.0 else math.radians(0.1)
+        unforced = classify_case(model, args.airspeed, gap, twin_alpha0, args.duration,
+                                 air_density_kg_m3=args.density, structural_damping=args.damping,
+                                 sample_rate_hz=args.sample_rate, preload_rad=preload)
+    elif forced and clamped:
+        unforced = "damped" if outer is None or outer < 0.0 else "divergent"
+    elif (not clamped and not block.diverged and args.integrator == "exact"
+          and args.airspeed_rate is None):
+        lyap = lyapunov_of_record(ss, hinge, x0, float(block.time_s[-1]), args.sample_rate)
+    call = classify_record(block.time_s, signal, freeplay_rad=gap,
+                           initial_pitch_rad=None if clamped else alpha0,
+                           diverged=bool(block.diverged), linear=linear, lyapunov=lyap,
+                           outer_growth_1_s=outer, forced=forced, unforced=unforced)
+    return call, outer
+
+
 def run(args) -> int:
     from flutter_sim.config import load_fin_config
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, Simulator
-    from flutter_sim.analysis.regimes import classify_response
+    from flutter_sim.analysis.regimes import divergence_bound_rad
     from flutter_sim.system import build_aeroelastic_model
 
     _check(args)
@@ -245,8 +290,10 @@ def run(args) -> int:
     sim = Simulator(model, FlightCondition(args.airspeed, args.density, mach=model.mach_at(args.airspeed)), nl,
                     sample_rate_hz=args.sample_rate, initial_pitch_rad=alpha0,
                     structural_damping=args.damping,
-                    amplitude_bound_rad=math.radians(args.bound_deg),
+                    amplitude_bound_rad=(divergence_bound_rad(alpha0, gap) if args.bound_deg is None
+                                         else math.radians(args.bound_deg)),
                     integrator=args.integrator, actuator=actuator)
+    x0 = sim.state            # the initial state: lambda_1 runs along the same trajectory
     sim.set_excitation(excitation)
     sim.set_hinge_disturbance(args.disturbance_nm)
     if args.airspeed_rate is not None:
@@ -258,30 +305,28 @@ def run(args) -> int:
         sim.fire_gust(*gust)
     block = sim.advance(n, command=command, disturbance=disturbance)
     wall = time.perf_counter() - t0
-    if clamped:
-        # no pitch DOF: classify the first sensor's displacement (the linear fin)
-        first = next(iter(block.sensors.values()))
-        est = classify_response(block.time_s, first.displacement_m, diverged=block.diverged,
-                                linear=True)
-        outer = None
-        regime = est.regime
-    else:
-        est = classify_response(block.time_s, block.pitch_rad, freeplay_rad=gap,
-                                diverged=block.diverged, initial_pitch_rad=alpha0)
-        from flutter_sim.analysis.conditions import outer_region_growth_rate
-
-        outer = outer_region_growth_rate(model, args.airspeed, args.density, args.damping)
-        regime = est.regime
-        if regime == "divergent" and outer < 0.0 and not block.diverged:
-            # below U_f the response is bounded (conditions.outer_region_growth_rate): a growing
-            # record grows toward a limit cycle
-            regime = "lco"
+    forced = bool(command is not None or excitation is not None or args.turbulence != "none"
+                  or gust is not None or args.disturbance_nm != 0.0
+                  or args.airspeed_rate is not None)
+    call, outer = classify_run(model, args, block, x0=x0, ss=sim.ss, hinge=nl,
+                               clamped=clamped, forced=forced)
+    est, regime = call, call.regime
     out = {
         "regime": regime,
+        "settled": call.settled,
+        "reason": call.reason,
+        "forced": call.forced,
+        "unforced_regime": call.unforced_regime,
+        "period_s": call.period_s if math.isfinite(call.period_s) else None,
+        "period_loops": call.period_loops,
+        "decay_rate_1_s": call.decay_rate_1_s if math.isfinite(call.decay_rate_1_s) else None,
+        "lambda1_1_s": call.lyapunov_1_s if math.isfinite(call.lyapunov_1_s) else None,
+        "lambda1_ci95_half_width_1_s": (call.lyapunov_ci_1_s if math.isfinite(call.lyapunov_ci_1_s)
+                                        else None),
         "outer_growth_1_s": outer,
         "amplitude_deg": math.degrees(est.amplitude_rad),
-        "frequency_hz": est.frequency_hz,
-        "growth_rate_1_s": est.growth_rate_1_s,
+        "frequency_hz": est.frequency_hz if math.isfinite(est.frequency_hz) else None,
+        "growth_rate_1_s": est.growth_rate_1_s if math.isfinite(est.growth_rate_1_s) else None,
         "confidence": est.confidence,
         "diverged": bool(block.diverged),
         "airspeed_m_s": args.airspeed, "freeplay_deg": args.freeplay_deg,
@@ -333,12 +378,19 @@ def run(args) -> int:
     print(f"simulate: U = {args.airspeed:g} m/s, s = {args.freeplay_deg:g} deg, alpha0 = "
           f"{args.alpha0_deg:g} deg, {out['duration_s']:.3f} s at {args.sample_rate:g} Hz "
           f"({args.integrator}, basis {args.basis}, {model.n_modes} modes)")
-    print(f"  regime     {regime}  (confidence {est.confidence:.2f})")
+    print(f"  regime     {regime}  (confidence {est.confidence:.2f}"
+          f"{'' if call.settled else ', not settled'}): {call.reason}")
+    if call.forced:
+        print(f"  unforced   {call.unforced_regime} (quiet twin at this condition)")
+    if math.isfinite(call.lyapunov_1_s):
+        print(f"  lambda_1   {call.lyapunov_1_s:.4g} +- {call.lyapunov_ci_1_s:.2g} 1/s (95 %)")
     if clamped:
         print(f"  amplitude  {out['amplitude_m']:.6g} m (first sensor; clamped root, linear fin)")
     else:
         print(f"  amplitude  {out['amplitude_deg']:.5f} deg")
-    print(f"  frequency  {est.frequency_hz:.2f} Hz")
+    print(f"  frequency  {est.frequency_hz:.2f} Hz"
+          + (f", period {call.period_s * 1e3:.3f} ms ({call.period_loops} loop"
+             f"{'s' if call.period_loops > 1 else ''})" if call.period_loops else ""))
     print(f"  wall time  {wall:.3f} s")
     for key in ("csv", "plot"):
         if key in out:

@@ -20,8 +20,12 @@ REGIME_STYLE = {
     "lco": ("tab:green", "s"),
     "chaotic": ("tab:orange", "^"),
     "divergent": ("tab:red", "x"),
+    "quasi_periodic": ("tab:purple", "D"),
+    "forced": ("tab:gray", "+"),
 }
-_LABEL = {"damped": "damped", "lco": "limit cycle", "chaotic": "chaotic", "divergent": "flutter (divergent)"}
+_LABEL = {"damped": "damped", "lco": "limit cycle", "chaotic": "chaotic",
+          "divergent": "flutter (divergent)", "quasi_periodic": "quasi-periodic",
+          "forced": "forced"}
 
 
 def plot_regime_map(result, path: str | Path, title: str | None = None) -> Path:
