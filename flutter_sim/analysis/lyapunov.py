@@ -125,7 +125,8 @@ def batch_means_interval(times_s, cumulative, n_batches: int = 10,
     renormalisation times. The averaging span is cut into n_batches equal batches (fewer when a
     batch would be shorter than min_batch_s: a batch must span several oscillation cycles so
     the wobble of the tangent vector over a cycle does not dominate); each batch's growth rate
-    r_b = (C(t_b1) - C(t_b0)) / (t_b1 - t_b0) is one sample of lambda_1, and the interval is
+    r_b (the least-squares slope of C(t) over the batch) is one sample of lambda_1, and the
+    interval is
     t_(0.975, B-1) s_r / sqrt(B) (the batch-means method of simulation output analysis; Law &
     Kelton, *Simulation Modeling and Analysis*, Sec. 9.5.3). NaN with fewer than 4 batches.
     """
@@ -142,7 +143,14 @@ def batch_means_interval(times_s, cumulative, n_batches: int = 10,
     dt = t[edges[1:]] - t[edges[:-1]]
     if np.any(dt <= 0.0):
         return float("nan"), 0
-    rates = (c[edges[1:]] - c[edges[:-1]]) / dt
+    # each batch's rate is the least-squares slope of C(t) inside it (like the headline's
+    # fit): the end points would carry the bounded wobble of ln |R_11| over a cycle
+    rates = np.empty(nb)
+    for b in range(nb):
+        sl = slice(edges[b], edges[b + 1] + 1)
+        tb, cb = t[sl], c[sl]
+        tc = tb - tb.mean()
+        rates[b] = float(np.sum(tc * (cb - cb.mean())) / np.sum(tc ** 2))
     return float(_t975(nb - 1) * np.std(rates, ddof=1) / math.sqrt(nb)), nb
 
 
@@ -279,10 +287,15 @@ class TangentMap:
     def exponents(self, x0: np.ndarray, duration_s: float, *, n_exponents: int = 1,
                   transient_s: float = 0.0, amplitude_bound_rad: float = math.inf,
                   renormalize_s: float = 0.01, seed: int = 0, chunk_steps: int = 2000,
-                  progress=None) -> LyapunovResult:
+                  progress=None, initial_frame: str = "modal") -> LyapunovResult:
         """The n_exponents largest exponents [1/s] along the trajectory from x0 over duration_s,
         averaged after transient_s. Deterministic for a given seed (the initial tangent frame).
-        progress: optional callable(time_s) after each chunk."""
+        progress: optional callable(time_s) after each chunk. initial_frame: 'modal' (default)
+        starts the first tangent vector on the least stable eigenvector of the initial
+        region's matrix (the real part of the pair): in a region the tangent flow is linear, so
+        it starts aligned with the direction that dominates there instead of spending the
+        transient on the decay of the other modes (1/(lambda_1 - lambda_2), ~2 s between the
+        fin's two slowest modes at 100-130 m/s); 'random': a random orthonormal frame."""
         n = self.n
         k = int(n_exponents)
         if not 1 <= k <= n:
@@ -299,11 +312,19 @@ class TangentMap:
         h = self.h
         integ = self.integrator
         total = int(round(d / h))
+        if initial_frame not in ("modal", "random"):
+            raise ValueError(f"initial_frame={initial_frame!r}: 'modal' or 'random'")
         rng = np.random.default_rng(seed)
-        q, _ = np.linalg.qr(rng.standard_normal((n, k)))
-        acc = _QRAccumulator(k, tr)
         x = np.array(x0, dtype=float).reshape(-1)
         r = integ.region_of(x)
+        start = rng.standard_normal((n, k))
+        if initial_frame == "modal":
+            lam_r, vec = np.linalg.eig(self.flows[r].a)
+            v = vec[:, int(np.argmax(lam_r.real))]
+            v0 = v.real if np.linalg.norm(v.real) > 1e-12 * np.linalg.norm(v) else v.imag
+            start[:, 0] = v0 / np.linalg.norm(v0)
+        q, _ = np.linalg.qr(start)
+        acc = _QRAccumulator(k, tr)
         tq = 0.0                 # time of q
         xref, tref = x, 0.0      # a known state (in region r) and its time
         next_renorm = dr

@@ -679,8 +679,8 @@ def _section_return(t: np.ndarray, values: np.ndarray, is_max: np.ndarray, scale
     """t, values, is_max: times [s], values and kind of the swing-filtered extrema.
     Smallest period P (in loops) after which the orbit returns to the Poincare section
     alpha' = 0, alpha'' < 0 (the maxima) and to alpha' = 0, alpha'' > 0 (the minima) within
-    tol x scale (90th percentile of |m_(i+P) - m_i|), with that error and the period [s] (the
-    median time of P loops). (0, best error, NaN) when no P <= max_period returns."""
+    tol x scale (90th percentile of |m_(i+P) - m_i|), with that error and the period [s] (P
+    times the mean time between crossings). (0, best error, NaN) when no P <= max_period returns."""
     best = float("inf")
     tm, vm = t[is_max], values[is_max]
     vn = values[~is_max]
@@ -694,7 +694,9 @@ def _section_return(t: np.ndarray, values: np.ndarray, is_max: np.ndarray, scale
             errs.append(float(np.partition(d, k)[k]) / scale)
         err = max(errs)
         if err <= tol:
-            return p, err, float(np.median(tm[p:] - tm[:-p]))
+            # P times the mean spacing of the section crossings (over hundreds of loops the
+            # sample quantisation of each crossing time averages out)
+            return p, err, float(p * (tm[-1] - tm[0]) / (tm.size - 1))
         best = min(best, err)
     return 0, best, float("nan")
 
@@ -750,7 +752,8 @@ def classify_record(time_s, pitch_rad, *, freeplay_rad: float = 0.0,
     3. **damped** -- the motion decays: the swings are at rest (below rest_fraction x alpha0),
        or their envelope ln a_k falls with a slope sigma < 0 beyond envelope_t standard errors,
        by more than envelope_ratio over the window and still falling at its end, or lambda_1 <
-       0 beyond its interval (an attracting equilibrium). Reported decay rate -sigma (or
+       0 beyond its interval with the envelope falling at least half as fast (an attracting
+       equilibrium). Reported decay rate -sigma (or
        -lambda_1). Never when lambda_1 > 0 beyond its interval.
     4. **growth** -- the envelope grows the same way: divergent (linear fin, or above U_f: an
        exponential flutter growth that has not yet escaped, settled = False), or below U_f a
@@ -848,7 +851,9 @@ def classify_record(time_s, pitch_rad, *, freeplay_rad: float = 0.0,
         margin = (lam - ci) / ci if ci > 0 else 1.0
         return RegimeCall("chaotic", True, _confidence(margin),
                           f"lambda_1 = {lam:.4g} +- {ci:.2g} 1/s > 0", **common)
-    if lsign < 0 and not decaying:
+    if lsign < 0 and not decaying and math.isfinite(sigma) and sigma <= 0.5 * lam:
+        # an attracting equilibrium: the envelope falls too (a limit cycle being approached
+        # has lambda_1 -> 0- over a short window but a level envelope)
         margin = (-lam - ci) / ci if ci > 0 else 1.0
         return RegimeCall("damped", True, _confidence(margin),
                           f"lambda_1 = {lam:.4g} +- {ci:.2g} 1/s < 0: an attracting "

@@ -26,8 +26,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--gap-ratio", type=float, default=0.0, metavar="G",
                    help="freeplay half-gap s / alpha0 (default 0: linear hinge)")
     options.add_alpha0(p)
-    p.add_argument("--duration", type=float, default=4.0, metavar="T",
-                   help="simulated time [s] (default 4)")
+    p.add_argument("--duration", type=float, default=8.0, metavar="T",
+                   help="simulated time [s] (default 8: damped lambda_1 within 0.2 %% of the "
+                        "linear eigenvalue, chaotic intervals covering the 60 s estimate)")
     p.add_argument("--transient", type=float, metavar="S",
                    help="time not averaged [s] (default half of --duration)")
     p.add_argument("--exponents", type=int, default=1, metavar="K",
@@ -115,8 +116,9 @@ def run(args) -> int:
                     f"batches of >= 0.1 s); use a longer --duration or --ci")
         elif res.sign() == 0 and abs(res.lambda1_1_s) > 0.0 and args.ci is None:
             warn = (f"the 95 % interval [{res.interval_1_s[0]:.3g}, {res.interval_1_s[1]:.3g}] "
-                    f"1/s holds 0: the record is too short to give the sign of lambda_1 "
-                    f"(a limit cycle's is 0); --ci W runs until the half-width is W")
+                    f"1/s holds 0: lambda_1 is 0 to this record's precision (a limit cycle or "
+                    f"a torus) or the record is too short to give its sign; --ci W runs until "
+                    f"the half-width is W")
         out["warning"] = warn
         if warn:
             print(f"lyapunov: warning: {warn}", file=sys.stderr)
