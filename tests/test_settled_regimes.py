@@ -243,3 +243,24 @@ def test_simulate_sweep_and_bag_analysis_agree(fm_model, tmp_path, capsys):
             assert sim["period_loops"] == case.period_loops == seg["period_loops"]
         words.add(sim["regime"])
     assert {"damped", "lco", "chaotic", "divergent"} <= words
+
+
+def test_section_rules_on_closed_form_signals():
+    # period-3 orbit: the maxima of cos(w t) + 0.6 cos(w t / 3) repeat after 3 loops
+    fs = 4000.0
+    t = np.arange(int(6 * fs)) / fs
+    w = 2 * np.pi * 90.0
+    x3 = 1e-3 * (np.cos(w * t) + 0.6 * np.cos(w * t / 3.0))
+    c3 = classify_record(t, x3, freeplay_rad=1e-4, lyapunov=(0.0, 0.3))
+    assert c3.regime == "lco" and c3.period_loops == 3
+    assert c3.period_s == pytest.approx(3.0 / 90.0, rel=0.01)      # 3 loops of 90 Hz
+    # a torus: two incommensurate frequencies, lambda_1 = 0: never returns to the section
+    xq = 1e-3 * (np.cos(w * t) + 0.5 * np.cos(w * math.sqrt(2.0) / 7.0 * t))
+    cq = classify_record(t, xq, freeplay_rad=1e-4, lyapunov=(0.0, 0.3))
+    assert cq.regime == "quasi_periodic" and cq.period_loops == 0
+    # the same torus without a Lyapunov estimate: the 0-1 test gives K ~ 0, not chaos
+    assert classify_record(t, xq, freeplay_rad=1e-4).regime == "quasi_periodic"
+    # a decaying oscillation with lambda_1 > 0 beyond its interval is not damped
+    xd = 1e-3 * np.exp(-3.0 * t) * np.cos(w * t)
+    assert classify_record(t, xd, freeplay_rad=1e-4, lyapunov=(-3.0, 0.1)).regime == "damped"
+    assert classify_record(t, xd, freeplay_rad=1e-4, lyapunov=(5.0, 1.0)).regime == "chaotic"

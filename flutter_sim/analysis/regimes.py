@@ -1,4 +1,12 @@
-"""Classification of a root-pitch response into the paper's four regimes.
+"""Classification of a root-pitch response into the paper's regimes.
+
+**The settled call** -- the one every consumer uses (flutter-sim simulate, the sweep, bag
+analysis, the node's settled label) -- is :func:`classify_record` (:func:`classify_case` runs
+a case and calls it, :func:`settled_label` is the node's one call). It decides from the
+dynamics: escape, the decay/growth of the swing envelope with its standard error, lambda_1
+with its 95 % interval, the return to a Poincare section (period and amplitude), forced runs
+(see its docstring and docs/regimes.md). What follows describes :func:`classify_response`, the
+look of one window: the live monitor's window label and the sweep's stopping checks.
 
 Lee & Kim (1995), "Nonlinear flutter analysis" (Figs. 5-9), use four words for the settled
 response of the fin with root pitch freeplay:
@@ -680,7 +688,8 @@ def _section_return(t: np.ndarray, values: np.ndarray, is_max: np.ndarray, scale
     Smallest period P (in loops) after which the orbit returns to the Poincare section
     alpha' = 0, alpha'' < 0 (the maxima) and to alpha' = 0, alpha'' > 0 (the minima) within
     tol x scale (90th percentile of |m_(i+P) - m_i|), with that error and the period [s] (P
-    times the mean time between crossings). (0, best error, NaN) when no P <= max_period returns."""
+    times the mean time between crossings). The repeat must hold at the lag of P and at the
+    multiple of P nearest half the record (a torus near a resonance drifts). (0, best error, NaN) when no P <= max_period returns."""
     best = float("inf")
     tm, vm = t[is_max], values[is_max]
     vn = values[~is_max]
@@ -693,6 +702,20 @@ def _section_return(t: np.ndarray, values: np.ndarray, is_max: np.ndarray, scale
             k = int(0.9 * (d.size - 1))
             errs.append(float(np.partition(d, k)[k]) / scale)
         err = max(errs)
+        if err <= tol:
+            # a periodic orbit repeats after any multiple of P; a torus near a resonance
+            # (a rotation number close to p/q) passes at P but drifts: its error grows with
+            # the lag, so the repeat is checked again across half the record
+            # (with twice the tolerance: a limit cycle still converging drifts slowly too)
+            far = max(1, (min(vm.size, vn.size) // 2) // p) * p
+            far_err = 0.0
+            for v in (vm, vn):
+                d = np.abs(v[far:] - v[:-far])
+                if d.size:
+                    k = int(0.9 * (d.size - 1))
+                    far_err = max(far_err, float(np.partition(d, k)[k]) / scale)
+            if far_err > 2.0 * tol:
+                err = max(err, 0.5 * far_err)
         if err <= tol:
             # P times the mean spacing of the section crossings (over hundreds of loops the
             # sample quantisation of each crossing time averages out)
@@ -954,7 +977,10 @@ def settled_label(model, airspeed_m_s: float, air_density_kg_m3: float, freeplay
 
 class RegimeMonitor:
     """The live classification: the batch rules on a sliding window of the latest ``window_s``
-    seconds, fed block by block, with the rules a live display needs so that it does not flap.
+    seconds, fed block by block, with the rules a live display needs so that it does not flap,
+    and the settled call (:func:`classify_record`) of the record since the last change, which
+    the estimate converges to (``settled``, see :meth:`update`; :meth:`set_reference` gives it
+    the quiet twin's lambda_1, :meth:`set_forced` says inputs drive the run).
 
     ``update(pitch_block, diverged)`` appends a block of samples (at ``sample_rate_hz``) and
     returns the *published* estimate, or None while there is no call yet. The published call
