@@ -34,7 +34,8 @@ from numba import njit
 
 from flutter_sim.dynamics.exact import ExactIntegrator
 
-__all__ = ["LyapunovResult", "TangentMap", "lorenz_exponents", "freeplay_case_exponents"]
+__all__ = ["LyapunovResult", "TangentMap", "lorenz_exponents", "freeplay_case_exponents",
+           "batch_means_interval", "exponents_to_precision"]
 
 _MAX_COND = 1e8       # eigenvector condition number accepted for the modal region propagator
 
@@ -57,15 +58,40 @@ class LyapunovResult:
     fitted_largest_1_s: float = float("nan")
     history_time_s: np.ndarray = field(default_factory=lambda: np.empty(0))
     history_1_s: np.ndarray = field(default_factory=lambda: np.empty(0))
+    ci_1_s: float = float("nan")
+    batches: int = 0
 
     @property
     def largest_1_s(self) -> float:
+        """The end-point estimate (sum ln |R_11| / averaging time) [1/s]."""
         return float(self.exponents_1_s[0]) if self.exponents_1_s.size else float("nan")
+
+    @property
+    def lambda1_1_s(self) -> float:
+        """The headline lambda_1 [1/s]: the fitted slope (the end point when there is none)."""
+        f = self.fitted_largest_1_s
+        return float(f) if math.isfinite(f) else self.largest_1_s
+
+    @property
+    def interval_1_s(self) -> tuple[float, float]:
+        """95 % confidence interval of lambda_1 [1/s] (NaN, NaN when unknown)."""
+        return (self.lambda1_1_s - self.ci_1_s, self.lambda1_1_s + self.ci_1_s)
+
+    def sign(self) -> int:
+        """+1 / -1 when lambda_1 is positive / negative beyond its interval, 0 when the interval
+        holds 0 (or is unknown)."""
+        lo, hi = self.interval_1_s
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            return 0
+        return 1 if lo > 0.0 else (-1 if hi < 0.0 else 0)
 
     def to_dict(self, history: bool = False) -> dict:
         def num(v):
             return float(v) if math.isfinite(v) else None
-        d = {"exponents_1_s": [float(v) for v in self.exponents_1_s],
+        lo, hi = self.interval_1_s
+        d = {"lambda1_1_s": num(self.lambda1_1_s), "lambda1_ci95_half_width_1_s": num(self.ci_1_s),
+             "lambda1_interval_1_s": [num(lo), num(hi)], "batches": int(self.batches),
+             "exponents_1_s": [float(v) for v in self.exponents_1_s],
              "largest_1_s": num(self.largest_1_s), "averaging_s": self.averaging_s,
              "transient_s": self.transient_s, "crossings": int(self.crossings),
              "diverged": bool(self.diverged), "escape_time_s": num(self.escape_time_s),
@@ -74,6 +100,58 @@ class LyapunovResult:
             d["history_time_s"] = self.history_time_s.tolist()
             d["history_1_s"] = self.history_1_s.tolist()
         return d
+
+
+#: two-sided 97.5 % Student t quantiles t_(0.975, nu), nu = 3..30 (beyond: 1.96 + 2.4/nu)
+_T975 = {3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
+         11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 16: 2.120, 17: 2.110, 18: 2.101,
+         19: 2.093, 20: 2.086, 25: 2.060, 30: 2.042}
+
+
+def _t975(nu: int) -> float:
+    if nu in _T975:
+        return _T975[nu]
+    if nu < 30:
+        return _T975[max(k for k in _T975 if k <= nu)]
+    return 1.96 + 2.4 / nu
+
+
+def batch_means_interval(times_s, cumulative, n_batches: int = 10,
+                         min_batch_s: float = 0.1) -> tuple[float, int]:
+    """Half-width [1/s] of the 95 % confidence interval of lambda_1 by batch means, and the
+    number of batches.
+
+    times_s (n,), cumulative (n,): the accumulated ln |R_11| after the transient at the
+    renormalisation times. The averaging span is cut into n_batches equal batches (fewer when a
+    batch would be shorter than min_batch_s: a batch must span several oscillation cycles so
+    the wobble of the tangent vector over a cycle does not dominate); each batch's growth rate
+    r_b (the least-squares slope of C(t) over the batch) is one sample of lambda_1, and the
+    interval is
+    t_(0.975, B-1) s_r / sqrt(B) (the batch-means method of simulation output analysis; Law &
+    Kelton, *Simulation Modeling and Analysis*, Sec. 9.5.3). NaN with fewer than 4 batches.
+    """
+    t = np.asarray(times_s, dtype=float)
+    c = np.asarray(cumulative, dtype=float)
+    if t.size < 5 or not (np.all(np.isfinite(c)) and np.all(np.isfinite(t))):
+        return float("nan"), 0
+    span = float(t[-1] - t[0])
+    nb = int(min(n_batches, math.floor(span / min_batch_s), (t.size - 1) // 2))
+    if nb < 4:
+        return float("nan"), max(nb, 0)
+    edges = np.searchsorted(t, t[0] + span * np.arange(nb + 1) / nb - 1e-12)
+    edges = np.clip(edges, 0, t.size - 1)
+    dt = t[edges[1:]] - t[edges[:-1]]
+    if np.any(dt <= 0.0):
+        return float("nan"), 0
+    # each batch's rate is the least-squares slope of C(t) inside it (like the headline's
+    # fit): the end points would carry the bounded wobble of ln |R_11| over a cycle
+    rates = np.empty(nb)
+    for b in range(nb):
+        sl = slice(edges[b], edges[b + 1] + 1)
+        tb, cb = t[sl], c[sl]
+        tc = tb - tb.mean()
+        rates[b] = float(np.sum(tc * (cb - cb.mean())) / np.sum(tc ** 2))
+    return float(_t975(nb - 1) * np.std(rates, ddof=1) / math.sqrt(nb)), nb
 
 
 class _QRAccumulator:
@@ -120,8 +198,10 @@ class _QRAccumulator:
             # slope of the accumulated ln|R_11| against time: the bounded wobble of a vector
             # turning in a complex-pair subspace averages out instead of biasing the end point
             fitted = float(np.polyfit(np.array(self.times), np.array(self.cum1), 1)[0])
+        ci, nb = batch_means_interval(np.array(self.times), np.array(self.cum1))
         return LyapunovResult(exponents_1_s=ex[order], averaging_s=float(span),
                               transient_s=self.transient_s, fitted_largest_1_s=fitted,
+                              ci_1_s=ci, batches=nb,
                               history_time_s=np.array(self.times),
                               history_1_s=np.array(self.lam1), **kw)
 
@@ -207,10 +287,15 @@ class TangentMap:
     def exponents(self, x0: np.ndarray, duration_s: float, *, n_exponents: int = 1,
                   transient_s: float = 0.0, amplitude_bound_rad: float = math.inf,
                   renormalize_s: float = 0.01, seed: int = 0, chunk_steps: int = 2000,
-                  progress=None) -> LyapunovResult:
+                  progress=None, initial_frame: str = "modal") -> LyapunovResult:
         """The n_exponents largest exponents [1/s] along the trajectory from x0 over duration_s,
         averaged after transient_s. Deterministic for a given seed (the initial tangent frame).
-        progress: optional callable(time_s) after each chunk."""
+        progress: optional callable(time_s) after each chunk. initial_frame: 'modal' (default)
+        starts the first tangent vector on the least stable eigenvector of the initial
+        region's matrix (the real part of the pair): in a region the tangent flow is linear, so
+        it starts aligned with the direction that dominates there instead of spending the
+        transient on the decay of the other modes (1/(lambda_1 - lambda_2), ~2 s between the
+        fin's two slowest modes at 100-130 m/s); 'random': a random orthonormal frame."""
         n = self.n
         k = int(n_exponents)
         if not 1 <= k <= n:
@@ -227,11 +312,19 @@ class TangentMap:
         h = self.h
         integ = self.integrator
         total = int(round(d / h))
+        if initial_frame not in ("modal", "random"):
+            raise ValueError(f"initial_frame={initial_frame!r}: 'modal' or 'random'")
         rng = np.random.default_rng(seed)
-        q, _ = np.linalg.qr(rng.standard_normal((n, k)))
-        acc = _QRAccumulator(k, tr)
         x = np.array(x0, dtype=float).reshape(-1)
         r = integ.region_of(x)
+        start = rng.standard_normal((n, k))
+        if initial_frame == "modal":
+            lam_r, vec = np.linalg.eig(self.flows[r].a)
+            v = vec[:, int(np.argmax(lam_r.real))]
+            v0 = v.real if np.linalg.norm(v.real) > 1e-12 * np.linalg.norm(v) else v.imag
+            start[:, 0] = v0 / np.linalg.norm(v0)
+        q, _ = np.linalg.qr(start)
+        acc = _QRAccumulator(k, tr)
         tq = 0.0                 # time of q
         xref, tref = x, 0.0      # a known state (in region r) and its time
         next_renorm = dr
@@ -298,7 +391,8 @@ def freeplay_case_exponents(model, airspeed_m_s: float, freeplay_rad: float,
                             progress=None) -> LyapunovResult:
     """Exponents of one case of the fin (the paper's start: rigid pitch alpha0, freeplay half
     gap s, Eq. 12), as the sweeps run it. transient_s: default half the record;
-    amplitude_bound_rad: default 50 max(alpha0, s) (the sweeps' bound)."""
+    amplitude_bound_rad: default flutter_sim.analysis.regimes.divergence_bound_rad (the bound
+    of simulate, the sweeps and the node)."""
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.statespace import aeroelastic_state_space
     from flutter_sim.analysis.conditions import model_at_flight_mach
@@ -311,10 +405,34 @@ def freeplay_case_exponents(model, airspeed_m_s: float, freeplay_rad: float,
     x0 = np.zeros(ss.n_states)
     nm = ss.n_modes
     x0[nm:2 * nm] = model.rigid_pitch_coordinates(alpha0_rad)
-    bound = 50.0 * max(alpha0_rad, freeplay_rad) if amplitude_bound_rad is None else amplitude_bound_rad
+    from flutter_sim.analysis.regimes import divergence_bound_rad
+
+    bound = (divergence_bound_rad(alpha0_rad, freeplay_rad) if amplitude_bound_rad is None
+             else amplitude_bound_rad)
     tr = 0.5 * duration_s if transient_s is None else transient_s
     return tm.exponents(x0, duration_s, n_exponents=n_exponents, transient_s=tr,
                         amplitude_bound_rad=bound, seed=seed, progress=progress)
+
+
+def exponents_to_precision(run, duration_s: float, ci_target_1_s: float,
+                           max_duration_s: float = 128.0) -> tuple[LyapunovResult, bool]:
+    """Run ``run(duration_s) -> LyapunovResult`` with the duration doubled until the 95 %
+    half-width of lambda_1 is at most ci_target_1_s [1/s] or the next duration would exceed
+    max_duration_s [s]. Returns the last result and whether the target was reached. The
+    half-width of a batch-means interval falls like 1 / sqrt(duration) for a mixing (chaotic)
+    motion, so each doubling narrows it by about 1 / sqrt(2)."""
+    if not (math.isfinite(ci_target_1_s) and ci_target_1_s > 0.0):
+        raise ValueError(f"ci_target_1_s = {ci_target_1_s!r} must be > 0")
+    if not (math.isfinite(max_duration_s) and max_duration_s >= duration_s > 0.0):
+        raise ValueError(f"max_duration_s = {max_duration_s!r} must be >= duration_s = "
+                         f"{duration_s!r} > 0")
+    d = float(duration_s)
+    while True:
+        res = run(d)
+        ok = math.isfinite(res.ci_1_s) and res.ci_1_s <= ci_target_1_s
+        if ok or res.diverged or 2.0 * d > max_duration_s:
+            return res, ok
+        d *= 2.0
 
 
 # --------------------------------------------------------------------------- Lorenz (smooth check)

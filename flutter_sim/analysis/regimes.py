@@ -1,4 +1,12 @@
-"""Classification of a root-pitch response into the paper's four regimes.
+"""Classification of a root-pitch response into the paper's regimes.
+
+**The settled call** -- the one every consumer uses (flutter-sim simulate, the sweep, bag
+analysis, the node's settled label) -- is :func:`classify_record` (:func:`classify_case` runs
+a case and calls it, :func:`settled_label` is the node's one call). It decides from the
+dynamics: escape, the decay/growth of the swing envelope with its standard error, lambda_1
+with its 95 % interval, the return to a Poincare section (period and amplitude), forced runs
+(see its docstring and docs/regimes.md). What follows describes :func:`classify_response`, the
+look of one window: the live monitor's window label and the sweep's stopping checks.
 
 Lee & Kim (1995), "Nonlinear flutter analysis" (Figs. 5-9), use four words for the settled
 response of the fin with root pitch freeplay:
@@ -43,7 +51,7 @@ about 1-2 ms (bench/bench_sweep.py reports it).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -55,10 +63,21 @@ __all__ = [
     "zero_one_test",
     "RegimeMonitor",
     "large_amplitude_growth_rate",
+    "SETTLED_REGIMES",
+    "DIVERGENCE_BOUND_FACTOR",
+    "divergence_bound_rad",
+    "CallRules",
+    "RegimeCall",
+    "classify_record",
+    "classify_case",
+    "settled_label",
+    "lyapunov_of_record",
 ]
 
-#: the four regime words, in the order the maps colour them
-REGIMES = ("damped", "lco", "chaotic", "divergent")
+#: the regime words, in the order the maps colour them: the paper's four, then quasi-periodic
+#: motion (no return to a Poincare section, lambda_1 = 0) and a forced response (inputs drive
+#: the fin); indices of the first four are unchanged
+REGIMES = ("damped", "lco", "chaotic", "divergent", "quasi_periodic", "forced")
 
 
 @dataclass(frozen=True)
@@ -71,6 +90,12 @@ class RegimeEstimate:
     growth_rate_1_s: slope of log |extremum - mean| against time [1/s] (> 0 growing)
     confidence: 0..1, how far the deciding statistic lies from its threshold (0.5 = on it)
     statistics: the numbers behind the call (names in :func:`classify_response`)
+    settled: (RegimeMonitor) the call is the settled call of the record since the last change
+        (:func:`classify_record` on it agreed over the last checks): it will not change while
+        the condition holds
+    settled_regime: (RegimeMonitor) the latest settled call's word (None: none yet)
+    forced: (RegimeMonitor) the run is driven by inputs; unforced_regime: what the unforced
+        system does at this condition (from :meth:`RegimeMonitor.set_reference`; None: unknown)
     """
 
     regime: str
@@ -79,6 +104,10 @@ class RegimeEstimate:
     growth_rate_1_s: float
     confidence: float
     statistics: dict[str, float] = field(default_factory=dict)
+    settled: bool = False
+    settled_regime: str | None = None
+    forced: bool = False
+    unforced_regime: str | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -524,9 +553,434 @@ def large_amplitude_growth_rate(window_peaks_rad, window_s: float,
     return icpt, se
 
 
+# =========================================================================== the settled call
+#
+# One classifier for every consumer (flutter-sim simulate, the sweep, bag analysis, the node's
+# settled label): :func:`classify_record` decides from the dynamics of the record -- escape,
+# the decay or growth of the swing envelope with its standard error, the largest Lyapunov
+# exponent with its confidence interval, the return of the orbit to a Poincare section --
+# not from how one window looks. :func:`classify_case` runs the paper's case (rigid pitch
+# alpha0, freeplay s) and calls it; :func:`settled_label` is the one call the node needs.
+
+#: every word a settled call can carry: the paper's four, then quasi-periodic motion (a torus:
+#: lambda_1 = 0, no return to the section) and a forced response (inputs drive the fin)
+SETTLED_REGIMES = REGIMES
+
+#: the runs count as divergent once |alpha| exceeds this many times max(alpha0, s) (the sweep's
+#: bound since the Fig. 9/10 maps; simulate and the node use the same rule)
+DIVERGENCE_BOUND_FACTOR = 50.0
+#: the reference pitch of the bound when neither alpha0 nor s is given (the paper's alpha0)
+_BOUND_REFERENCE_RAD = math.radians(0.1)
+
+
+def divergence_bound_rad(alpha0_rad: float, freeplay_rad: float = 0.0) -> float:
+    """The amplitude bound [rad] past which a run has escaped (divergent):
+    DIVERGENCE_BOUND_FACTOR x max(|alpha0|, s), with the paper's alpha0 = 0.1 deg when both are
+    0 (a forced run from rest). One rule for simulate, the sweep and the node, so that escape
+    times agree between them."""
+    a, s = abs(float(alpha0_rad)), float(freeplay_rad)
+    if not (math.isfinite(a) and math.isfinite(s) and s >= 0.0):
+        raise ValueError(f"divergence_bound_rad: alpha0_rad = {alpha0_rad!r}, freeplay_rad = "
+                         f"{freeplay_rad!r} must be finite (s >= 0)")
+    ref = max(a, s)
+    return DIVERGENCE_BOUND_FACTOR * (ref if ref > 0.0 else _BOUND_REFERENCE_RAD)
+
+
+@dataclass(frozen=True)
+class CallRules:
+    """Thresholds of :func:`classify_record` (dimensionless unless stated).
+
+    envelope_t: |slope| / standard error of the fit ln a_k ~ sigma t (a_k: the swings' half
+    amplitudes) above which the envelope decays or grows at all; envelope_ratio: ... and it
+    changes by more than this factor over the analysed window; still_fraction: a decay or
+    growth whose slope at the window's end (quadratic fit) is below this fraction of its mean
+    slope is levelling off (toward a limit cycle), not a decay/growth; rest_fraction: swings
+    below this x the initial pitch (or s) are at rest (damped); section_tolerance: the orbit
+    returns to the Poincare section (90th percentile of |m_(i+P) - m_i| below this x the
+    peak-to-peak amplitude, for the maxima and the minima); max_period: longest period tried
+    (section crossings); min_crossings: fewer section crossings cannot be called periodic,
+    quasi-periodic or chaotic; chaos_k: the 0-1 test value above which an aperiodic record
+    without a Lyapunov estimate is called chaotic (at most 0.6 confidence).
+    """
+
+    envelope_t: float = 3.0
+    envelope_ratio: float = 1.25
+    still_fraction: float = 0.35
+    rest_fraction: float = 1e-6
+    section_tolerance: float = 0.05
+    max_period: int = 16
+    min_crossings: int = 8
+    chaos_k: float = 0.5
+    swing_fraction: float = 0.1
+
+
+_DEFAULT_RULES = CallRules()
+
+
+@dataclass(frozen=True)
+class RegimeCall:
+    """The settled call of one run (:func:`classify_record`).
+
+    regime: a SETTLED_REGIMES word; settled: the motion has settled into it (False: still
+    growing toward a limit cycle, or too short to tell); confidence 0.5..1; reason: the rule
+    that decided, in words; amplitude_rad: half the peak-to-peak pitch of the analysed window
+    [rad]; mean_rad: its mean [rad]; frequency_hz: dominant frequency [Hz]; period_s and
+    period_loops: for lco, the orbit's period [s] and its number of loops (returns to the
+    Poincare section alpha' = 0, alpha'' < 0 per period: 1 = period-1, 2 = period-2, ...);
+    decay_rate_1_s: for damped, the envelope's decay rate -sigma [1/s] (> 0);
+    growth_rate_1_s, growth_se_1_s: the envelope slope sigma [1/s] and its standard error;
+    lyapunov_1_s, lyapunov_ci_1_s: lambda_1 and the half-width of its 95 % interval [1/s] (NaN:
+    not measured); forced: inputs drive the run; unforced_regime: what the unforced system
+    does at this condition (forced runs; None: unknown); escape_time_s: when the run left the
+    amplitude bound [s] (NaN: it did not); statistics: the numbers behind the call.
+    """
+
+    regime: str
+    settled: bool
+    confidence: float
+    reason: str
+    amplitude_rad: float = float("nan")
+    mean_rad: float = float("nan")
+    frequency_hz: float = float("nan")
+    period_s: float = float("nan")
+    period_loops: int = 0
+    decay_rate_1_s: float = float("nan")
+    growth_rate_1_s: float = float("nan")
+    growth_se_1_s: float = float("nan")
+    lyapunov_1_s: float = float("nan")
+    lyapunov_ci_1_s: float = float("nan")
+    forced: bool = False
+    unforced_regime: str | None = None
+    escape_time_s: float = float("nan")
+    statistics: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """JSON-ready (NaN -> None); amplitude also in degrees."""
+        d = asdict(self)
+        d["amplitude_deg"] = math.degrees(self.amplitude_rad)
+        for k, v in list(d.items()):
+            if isinstance(v, float) and not math.isfinite(v):
+                d[k] = None
+        d["statistics"] = {k: (v if math.isfinite(v) else None)
+                           for k, v in self.statistics.items()}
+        return d
+
+
+def _lyapunov_pair(lyapunov) -> tuple[float, float]:
+    """(lambda_1, CI half-width) from a LyapunovResult, a (value, half-width) pair or None."""
+    if lyapunov is None:
+        return float("nan"), float("nan")
+    if hasattr(lyapunov, "lambda1_1_s"):
+        return float(lyapunov.lambda1_1_s), float(lyapunov.ci_1_s)
+    lam, ci = lyapunov
+    return float(lam), float(ci)
+
+
+def _lyapunov_sign(lam: float, ci: float) -> int:
+    if not (math.isfinite(lam) and math.isfinite(ci)):
+        return 0
+    return 1 if lam - ci > 0.0 else (-1 if lam + ci < 0.0 else 0)
+
+
+def _section_return(t: np.ndarray, values: np.ndarray, is_max: np.ndarray, scale: float,
+                    max_period: int, tol: float) -> tuple[int, float, float]:
+    """t, values, is_max: times [s], values and kind of the swing-filtered extrema.
+    Smallest period P (in loops) after which the orbit returns to the Poincare section
+    alpha' = 0, alpha'' < 0 (the maxima) and to alpha' = 0, alpha'' > 0 (the minima) within
+    tol x scale (90th percentile of |m_(i+P) - m_i|), with that error and the period [s] (P
+    times the mean time between crossings). The repeat must hold at the lag of P and at the
+    multiple of P nearest half the record (a torus near a resonance drifts). (0, best error, NaN) when no P <= max_period returns."""
+    best = float("inf")
+    tm, vm = t[is_max], values[is_max]
+    vn = values[~is_max]
+    for p in range(1, max_period + 1):
+        if vm.size < 3 * p or vn.size < 3 * p:
+            break
+        errs = []
+        for v in (vm, vn):
+            d = np.abs(v[p:] - v[:-p])
+            k = int(0.9 * (d.size - 1))
+            errs.append(float(np.partition(d, k)[k]) / scale)
+        err = max(errs)
+        if err <= tol:
+            # a periodic orbit repeats after any multiple of P; a torus near a resonance
+            # (a rotation number close to p/q) passes at P but drifts: its error grows with
+            # the lag, so the repeat is checked again across half the record
+            # (with twice the tolerance: a limit cycle still converging drifts slowly too)
+            far = max(1, (min(vm.size, vn.size) // 2) // p) * p
+            far_err = 0.0
+            for v in (vm, vn):
+                d = np.abs(v[far:] - v[:-far])
+                if d.size:
+                    k = int(0.9 * (d.size - 1))
+                    far_err = max(far_err, float(np.partition(d, k)[k]) / scale)
+            if far_err > 2.0 * tol:
+                err = max(err, 0.5 * far_err)
+        if err <= tol:
+            # P times the mean spacing of the section crossings (over hundreds of loops the
+            # sample quantisation of each crossing time averages out)
+            return p, err, float(p * (tm[-1] - tm[0]) / (tm.size - 1))
+        best = min(best, err)
+    return 0, best, float("nan")
+
+
+def _envelope(t: np.ndarray, ext_idx: np.ndarray, ext_val: np.ndarray):
+    """Swing half amplitudes a_k = |e_(k+1) - e_k| / 2 at the mid times, and the fit
+    ln a_k ~ sigma t: (sigma [1/s], its standard error, end slope of a quadratic fit [1/s],
+    ln(a_end / a_start) fitted)."""
+    if ext_idx.size < 4:
+        return float("nan"), float("inf"), float("nan"), 0.0
+    a = 0.5 * np.abs(np.diff(ext_val))
+    tm = 0.5 * (t[ext_idx[1:]] + t[ext_idx[:-1]])
+    ok = a > 0.0
+    if np.count_nonzero(ok) < 4:
+        return float("nan"), float("inf"), float("nan"), 0.0
+    ta, la = tm[ok], np.log(a[ok])
+    tc = ta - ta.mean()
+    sxx = float(np.sum(tc ** 2))
+    if sxx <= 0.0:
+        return float("nan"), float("inf"), float("nan"), 0.0
+    sigma = float(np.sum(tc * (la - la.mean())) / sxx)
+    resid = la - la.mean() - sigma * tc
+    se = math.sqrt(float(np.sum(resid ** 2)) / max(ta.size - 2, 1) / sxx)
+    end = float("nan")
+    if ta.size >= 6:
+        c2, c1, _ = np.polyfit(ta - ta[0], la, 2)
+        end = float(c1 + 2.0 * c2 * (ta[-1] - ta[0]))
+    return sigma, se, end, sigma * float(ta[-1] - ta[0])
+
+
+def classify_record(time_s, pitch_rad, *, freeplay_rad: float = 0.0,
+                    initial_pitch_rad: float | None = None, diverged: bool = False,
+                    linear: bool = False, lyapunov=None, outer_growth_1_s: float | None = None,
+                    forced: bool = False, unforced=None, settle_fraction: float = 0.5,
+                    rules: CallRules | None = None) -> RegimeCall:
+    """The settled regime of a finished pitch record alpha(t), from its dynamics.
+
+    time_s, pitch_rad: (n,) [s], [rad], n >= 16; the last (1 - settle_fraction) is analysed.
+    freeplay_rad: half gap s [rad]; initial_pitch_rad: alpha0 (default: max |alpha| over the
+    first tenth); diverged: the run left its amplitude bound (:func:`divergence_bound_rad`);
+    linear: the hinge is linear (no freeplay): the response is a sum of modes;
+    lyapunov: the largest Lyapunov exponent over the analysed window, a
+    flutter_sim.analysis.lyapunov.LyapunovResult or (lambda_1, CI half-width) [1/s], or None;
+    outer_growth_1_s: growth rate of the linear outer region (< 0: below U_f, the response
+    is bounded); forced: inputs (turbulence, excitation, commands) drive the run;
+    unforced: what the unforced system does at this condition (a RegimeCall or a word).
+
+    The rules, in order (docs/regimes.md):
+
+    1. **divergent** -- the run escaped (diverged or non-finite samples).
+    2. **forced** -- a driven run is a forced response, whatever its look; unforced_regime
+       carries the unforced system's call (never chaotic for a linear fin: it has none).
+    3. **damped** -- the motion decays: the swings are at rest (below rest_fraction x alpha0),
+       or their envelope ln a_k falls with a slope sigma < 0 beyond envelope_t standard errors,
+       by more than envelope_ratio over the window and still falling at its end, or lambda_1 <
+       0 beyond its interval with the envelope falling at least half as fast (an attracting
+       equilibrium). Reported decay rate -sigma (or
+       -lambda_1). Never when lambda_1 > 0 beyond its interval.
+    4. **growth** -- the envelope grows the same way: divergent (linear fin, or above U_f: an
+       exponential flutter growth that has not yet escaped, settled = False), or below U_f a
+       growth toward a limit cycle: lco, settled = False.
+    5. a linear fin is damped (sigma <= 0, near neutral) or divergent: no lco, no chaos.
+    6. **chaotic** -- lambda_1 > 0 beyond its 95 % interval.
+    7. **lco** -- the orbit returns to the Poincare section after P loops (maxima and minima
+       repeat within section_tolerance x the peak-to-peak): period P, period_s, amplitude.
+    8. **quasi_periodic** -- bounded, sustained, not returning, lambda_1 within its interval
+       of 0. Without a Lyapunov estimate the 0-1 test decides between quasi_periodic and a
+       provisional chaotic (confidence <= 0.6, reason says so).
+    """
+    th = rules or _DEFAULT_RULES
+    t = np.asarray(time_s, dtype=float).ravel()
+    x = np.asarray(pitch_rad, dtype=float).ravel()
+    if t.size != x.size:
+        raise ValueError(f"classify_record: time_s has {t.size} samples, pitch_rad {x.size}")
+    if t.size < 16:
+        raise ValueError(f"classify_record: need at least 16 samples, got {t.size}")
+    if not (math.isfinite(freeplay_rad) and freeplay_rad >= 0.0):
+        raise ValueError(f"classify_record: freeplay_rad = {freeplay_rad!r} must be >= 0")
+    if not 0.0 <= settle_fraction < 1.0:
+        raise ValueError(f"classify_record: settle_fraction = {settle_fraction!r} must be in [0, 1)")
+    lam, ci = _lyapunov_pair(lyapunov)
+    lsign = _lyapunov_sign(lam, ci)
+    unforced_word = getattr(unforced, "regime", unforced)
+    finite = np.isfinite(x)
+    base = dict(lyapunov_1_s=lam, lyapunov_ci_1_s=ci, forced=bool(forced),
+                unforced_regime=unforced_word)
+    if diverged or not finite.all():
+        n_ok = int(np.argmin(finite)) if not finite.all() else x.size
+        xs = x[:n_ok]
+        amp = _half_range(xs)
+        return RegimeCall("divergent", True, 1.0, "the run left the amplitude bound (escape)",
+                          amplitude_rad=amp, mean_rad=float(xs.mean()) if xs.size else math.nan,
+                          escape_time_s=float(t[max(n_ok - 1, 0)]), **base)
+    if initial_pitch_rad is None:
+        a0 = float(np.max(np.abs(x[: max(1, x.size // 10)])))
+    else:
+        a0 = abs(float(initial_pitch_rad))
+    start = min(int(settle_fraction * x.size), x.size - 16)
+    tw, w = t[start:], x[start:]
+    amp = _half_range(w)
+    mean = float(w.mean())
+    freq, entropy = _dominant_frequency(w, float(np.median(np.diff(tw))))
+    ext_idx, ext_val = _extrema(w)
+    ext_idx, ext_val, is_max = _swings(w, ext_idx, ext_val, th.swing_fraction * 2.0 * amp)
+    sigma, se, end_slope, log_change = _envelope(tw, ext_idx, ext_val)
+    stats = {"initial_amplitude_rad": a0, "freeplay_rad": float(freeplay_rad),
+             "window_s": float(tw[-1] - tw[0]), "crossings": float(np.count_nonzero(is_max)),
+             "envelope_log_change": log_change, "envelope_end_slope_1_s": end_slope,
+             "spectral_entropy": entropy}
+    common = dict(amplitude_rad=amp, mean_rad=mean, frequency_hz=freq, growth_rate_1_s=sigma,
+                  growth_se_1_s=se, statistics=stats, **base)
+    if forced:
+        why = "inputs drive the run: a forced response"
+        if unforced_word is not None:
+            why += f"; the unforced system at this condition is {unforced_word}"
+        return RegimeCall("forced", True, 1.0, why, **common)
+    ref = max(a0, float(freeplay_rad))
+    if amp <= th.rest_fraction * ref or amp == 0.0:
+        rate = -lam if math.isfinite(lam) else (-sigma if math.isfinite(sigma) else math.nan)
+        return RegimeCall("damped", True, 1.0, "at rest (no motion left)",
+                          decay_rate_1_s=rate, **common)
+    t_stat = abs(sigma) / se if (math.isfinite(sigma) and se > 0.0) else (
+        math.inf if math.isfinite(sigma) and sigma != 0.0 else 0.0)
+    trend = math.log(th.envelope_ratio)
+    still = (math.isnan(end_slope) or (end_slope / sigma >= th.still_fraction
+                                       if sigma != 0.0 else False))
+    decaying = (math.isfinite(sigma) and sigma < 0.0 and t_stat >= th.envelope_t
+                and log_change <= -trend and still)
+    growing = (math.isfinite(sigma) and sigma > 0.0 and t_stat >= th.envelope_t
+               and log_change >= trend and still)
+    stats["envelope_t"] = t_stat
+    conf_env = _confidence(min(t_stat / th.envelope_t - 1.0, abs(log_change) / trend - 1.0))
+    if decaying and lsign <= 0:
+        return RegimeCall("damped", True, conf_env,
+                          f"the swing envelope decays at {-sigma:.4g} 1/s",
+                          decay_rate_1_s=-lam if math.isfinite(lam) else -sigma, **common)
+    if growing:
+        if linear or not (outer_growth_1_s is not None and outer_growth_1_s < 0.0):
+            return RegimeCall("divergent", False, conf_env,
+                              f"the envelope grows at {sigma:.4g} 1/s (no escape yet)", **common)
+        return RegimeCall("lco", False, 0.5 + 0.25 * (conf_env - 0.5) * 2.0,
+                          f"below U_f the envelope grows at {sigma:.4g} 1/s toward a limit "
+                          f"cycle", **common)
+    if linear:
+        if math.isfinite(sigma) and sigma > 0.0:
+            return RegimeCall("divergent", False, 0.5, "linear fin, near neutral, growing",
+                              **common)
+        return RegimeCall("damped", True, 0.5, "linear fin, near neutral, not growing",
+                          decay_rate_1_s=-sigma if math.isfinite(sigma) else math.nan, **common)
+    n_cross = int(np.count_nonzero(is_max))
+    if lsign > 0:
+        margin = (lam - ci) / ci if ci > 0 else 1.0
+        return RegimeCall("chaotic", True, _confidence(margin),
+                          f"lambda_1 = {lam:.4g} +- {ci:.2g} 1/s > 0", **common)
+    if lsign < 0 and not decaying and math.isfinite(sigma) and sigma <= 0.5 * lam:
+        # an attracting equilibrium: the envelope falls too (a limit cycle being approached
+        # has lambda_1 -> 0- over a short window but a level envelope)
+        margin = (-lam - ci) / ci if ci > 0 else 1.0
+        return RegimeCall("damped", True, _confidence(margin),
+                          f"lambda_1 = {lam:.4g} +- {ci:.2g} 1/s < 0: an attracting "
+                          f"equilibrium", decay_rate_1_s=-lam, **common)
+    if n_cross < th.min_crossings:
+        return RegimeCall("lco", False, 0.5, f"only {n_cross} section crossings: too short "
+                          f"to tell", **common)
+    p, err, period_s = _section_return(tw[ext_idx], ext_val, is_max, 2.0 * amp, th.max_period,
+                                       th.section_tolerance)
+    stats["section_error"] = err
+    if p:
+        margin = 1.0 - err / th.section_tolerance
+        return RegimeCall("lco", True, _confidence(margin),
+                          f"period-{p} orbit: returns to the Poincare section after {p} "
+                          f"loop{'s' if p > 1 else ''}", period_s=period_s, period_loops=p,
+                          **common)
+    if math.isfinite(lam):
+        return RegimeCall("quasi_periodic", True, 0.5 + 0.5 * min(1.0, err / th.section_tolerance - 1.0),
+                          f"no return to the section, lambda_1 = {lam:.3g} +- {ci:.2g} 1/s "
+                          f"holds 0", **common)
+    maxima, minima = ext_val[is_max], ext_val[~is_max]
+    parts = [v for v in (maxima, minima) if v.size >= 16]
+    k01 = float(np.mean([zero_one_test(v) for v in parts])) if parts else 0.0
+    stats["k_01"] = k01
+    if k01 > th.chaos_k:
+        return RegimeCall("chaotic", True, min(0.6, _confidence((k01 - th.chaos_k) / (1 - th.chaos_k))),
+                          f"no lambda_1 measured; 0-1 test K = {k01:.2f} (provisional)", **common)
+    return RegimeCall("quasi_periodic", True, 0.5, f"no return to the section, 0-1 test "
+                      f"K = {k01:.2f}, no lambda_1 measured", **common)
+
+
+def lyapunov_of_record(ss, nonlinearity, x0, duration_s: float, sample_rate_hz: float,
+                       settle_fraction: float = 0.5, bound_rad: float = math.inf):
+    """lambda_1 with its interval over the analysed window [settle_fraction T, T] of the run
+    from the state x0 (n_states,): the exact tangent map along the same trajectory
+    (flutter_sim.analysis.lyapunov.TangentMap). Returns a LyapunovResult."""
+    from flutter_sim.analysis.lyapunov import TangentMap
+
+    tm = TangentMap(ss, nonlinearity, 1.0 / float(sample_rate_hz))
+    return tm.exponents(x0, float(duration_s), transient_s=settle_fraction * float(duration_s),
+                        amplitude_bound_rad=bound_rad)
+
+
+def classify_case(model, airspeed_m_s: float, freeplay_rad: float, alpha0_rad: float,
+                  duration_s: float, *, air_density_kg_m3: float = 1.225,
+                  structural_damping: float | None = None, sample_rate_hz: float = 2000.0,
+                  preload_rad: float = 0.0, settle_fraction: float = 0.5,
+                  lyapunov: bool = True, return_record: bool = False):
+    """Run the paper's case (rigid pitch alpha0 [rad], freeplay half-gap s [rad], no inputs)
+    for duration_s [s] and call it (:func:`classify_record`, lambda_1 over the analysed
+    window from the tangent map). Returns the RegimeCall, or (call, time_s, pitch_rad) with
+    return_record. The quiet twin of a forced run, and the settled label of the node."""
+    from flutter_sim.analysis.conditions import flight_mach, outer_region_growth_rate
+    from flutter_sim.dynamics.nonlinearity import Freeplay
+    from flutter_sim.dynamics.simulator import FlightCondition, Simulator
+
+    u = float(airspeed_m_s)
+    s = float(freeplay_rad)
+    hinge = Freeplay(float(model.basis.k_alpha), s, preload_rad=float(preload_rad))
+    bound = divergence_bound_rad(alpha0_rad, s)
+    sim = Simulator(model, FlightCondition(u, air_density_kg_m3, mach=flight_mach(model, u)),
+                    hinge, sample_rate_hz=sample_rate_hz, initial_pitch_rad=alpha0_rad,
+                    structural_damping=structural_damping, amplitude_bound_rad=bound)
+    x0 = np.array(sim.state, dtype=float)
+    n = int(round(duration_s * sim.sample_rate_hz)) + 1
+    block = sim.advance(n)
+    outer = outer_region_growth_rate(model, u, air_density_kg_m3, structural_damping)
+    linear = s == 0.0 and preload_rad == 0.0
+    lyap = None
+    if lyapunov and not block.diverged and len(block) >= 16:
+        lyap = lyapunov_of_record(sim.ss, hinge, x0, float(block.time_s[-1]),
+                                  sim.sample_rate_hz, settle_fraction)
+    call = classify_record(block.time_s, block.pitch_rad, freeplay_rad=s,
+                           initial_pitch_rad=alpha0_rad, diverged=bool(block.diverged),
+                           linear=linear, lyapunov=lyap, outer_growth_1_s=outer,
+                           settle_fraction=settle_fraction)
+    if return_record:
+        return call, block.time_s, block.pitch_rad
+    return call
+
+
+#: how long the node's quiet twin runs [s] (the settled label): 2 T of the acceptance grid
+SETTLED_TWIN_S = 16.0
+
+
+def settled_label(model, airspeed_m_s: float, air_density_kg_m3: float, freeplay_rad: float,
+                  alpha0_rad: float, *, structural_damping: float | None = None,
+                  preload_rad: float = 0.0, duration_s: float = SETTLED_TWIN_S,
+                  sample_rate_hz: float = 2000.0) -> RegimeCall:
+    """The node's settled label at its current condition in one call: the quiet twin (the
+    unforced run from the rigid pitch alpha0) classified by :func:`classify_case`. About
+    0.5-2 s of CPU for 16 s (run it off the publishing thread)."""
+    return classify_case(model, airspeed_m_s, freeplay_rad, alpha0_rad, duration_s,
+                         air_density_kg_m3=air_density_kg_m3,
+                         structural_damping=structural_damping, preload_rad=preload_rad,
+                         sample_rate_hz=sample_rate_hz)
+
+
 class RegimeMonitor:
     """The live classification: the batch rules on a sliding window of the latest ``window_s``
-    seconds, fed block by block, with the rules a live display needs so that it does not flap.
+    seconds, fed block by block, with the rules a live display needs so that it does not flap,
+    and the settled call (:func:`classify_record`) of the record since the last change, which
+    the estimate converges to (``settled``, see :meth:`update`; :meth:`set_reference` gives it
+    the quiet twin's lambda_1, :meth:`set_forced` says inputs drive the run).
 
     ``update(pitch_block, diverged)`` appends a block of samples (at ``sample_rate_hz``) and
     returns the *published* estimate, or None while there is no call yet. The published call
@@ -563,7 +1017,10 @@ class RegimeMonitor:
                  *, initial_s: float | None = None, initial_pitch_rad: float | None = None,
                  thresholds: RegimeThresholds | None = None, settle_s: float | None = None,
                  dwell_s: float = 0.25, min_updates: int = 3, hysteresis: float = 0.8,
-                 history: int = 10, majority: float = 0.6):
+                 history: int = 10, majority: float = 0.6, forced: bool = False,
+                 record_s: float = 32.0, settle_record_s: float = 8.0,
+                 settle_every_s: float = 1.0, settle_checks: int = 3,
+                 linear: bool | None = None, outer_growth_1_s: float | None = None):
         if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0.0):
             raise ValueError(f"RegimeMonitor: sample_rate_hz = {sample_rate_hz!r} must be > 0")
         if not (math.isfinite(window_s) and window_s > 0.0):
@@ -602,6 +1059,24 @@ class RegimeMonitor:
         self._n_init = max(1, int(round(init * sample_rate_hz)))
         self._fixed_initial = None if initial_pitch_rad is None else abs(float(initial_pitch_rad))
         self._buf = np.zeros(2 * n)  # linear buffer, compacted when full: no per-call reallocation
+        for name, v in (("record_s", record_s), ("settle_record_s", settle_record_s),
+                        ("settle_every_s", settle_every_s)):
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"RegimeMonitor: {name} = {v!r} must be > 0")
+        if settle_record_s > record_s:
+            raise ValueError(f"RegimeMonitor: settle_record_s = {settle_record_s!r} must be <= "
+                             f"record_s = {record_s!r}")
+        if int(settle_checks) < 1:
+            raise ValueError(f"RegimeMonitor: settle_checks = {settle_checks!r} must be >= 1")
+        self._rec_n = int(round(record_s * sample_rate_hz))
+        self._settle_rec_n = max(16, int(round(settle_record_s * sample_rate_hz)))
+        self._settle_every_n = max(1, int(round(settle_every_s * sample_rate_hz)))
+        self._settle_checks = int(settle_checks)
+        self._linear = linear
+        self._outer = outer_growth_1_s
+        self._forced = bool(forced)
+        self._reference: RegimeCall | None = None
+        self._rec = np.zeros(2 * self._rec_n)
         self.reset()
 
     def reset(self, initial_pitch_rad: float | None = None) -> None:
@@ -620,11 +1095,114 @@ class RegimeMonitor:
         self.published: str | None = None
         self.window: RegimeEstimate | None = None     # the latest window's own call
         self.last: RegimeEstimate | None = None       # the latest published estimate
+        self._reset_record()
+
+    # ----------------------------------------------------------------- the settled call
+    def _reset_record(self) -> None:
+        self._rec_len = 0
+        self._rec_seen = 0            # samples since the last change (the record's start)
+        self._rec_dropped = 0         # of which dropped off the front (record_s cap)
+        self._next_settle = self._settle_rec_n
+        self._calls: list[str] = []
+        self.settled_call: RegimeCall | None = None   # the latest batch call of the record
+        self.settled: bool = False
+
+    def set_forced(self, forced: bool) -> None:
+        """Inputs drive the run (turbulence, excitation, commands) or no longer do: the
+        published call is ``forced`` while they do (a driven fin is a forced response, not
+        chaos). A change restarts the record of the settled call."""
+        if bool(forced) != self._forced:
+            self._forced = bool(forced)
+            self._reset_record()
+
+    def set_reference(self, call: RegimeCall | None) -> None:
+        """The settled label of the current condition from its quiet twin
+        (:func:`settled_label`): its lambda_1 and interval feed the record's settled call (the
+        unforced run from alpha0 is the twin's trajectory), and a forced run reports its
+        regime as unforced_regime. None forgets it (call after a parameter change)."""
+        self._reference = call
+
+    def set_condition(self, *, linear: bool | None = None,
+                      outer_growth_1_s: float | None = None) -> None:
+        """What the model says about the current condition: linear hinge, and the outer
+        region's growth rate (< 0: below U_f, bounded response)."""
+        self._linear = linear
+        self._outer = outer_growth_1_s
+
+    def _append_record(self, block: np.ndarray) -> None:
+        m = self._rec_n
+        self._rec_seen += block.size
+        if block.size >= m:
+            self._rec[:m] = block[-m:]
+            self._rec_dropped = self._rec_seen - m
+            self._rec_len = m
+            return
+        if self._rec_len + block.size > self._rec.size:
+            keep = m - block.size
+            self._rec[:keep] = self._rec[self._rec_len - keep: self._rec_len]
+            self._rec_len = keep
+        self._rec[self._rec_len: self._rec_len + block.size] = block
+        self._rec_len += block.size
+        if self._rec_len > m:
+            # the record holds the latest record_s: the first samples fall off
+            drop = self._rec_len - m
+            self._rec[:m] = self._rec[drop: self._rec_len]
+            self._rec_len = m
+            self._rec_dropped += drop
+
+    def _settle(self, diverged: bool) -> None:
+        """Re-run the batch call on the record every settle_every_s once it is long enough."""
+        if self._rec_seen < self._next_settle and not diverged:
+            return
+        self._next_settle = self._rec_seen + self._settle_every_n
+        x = self._rec[: self._rec_len]
+        if x.size < 16:
+            return
+        t = (self._rec_dropped + np.arange(x.size)) / self.sample_rate_hz
+        ref = self._reference
+        lyap = None
+        if ref is not None and math.isfinite(ref.lyapunov_1_s):
+            lyap = (ref.lyapunov_1_s, ref.lyapunov_ci_1_s)
+        a0 = self._fixed_initial if self._fixed_initial is not None else self._initial
+        linear = self.freeplay_rad == 0.0 if self._linear is None else self._linear
+        call = classify_record(t, x, freeplay_rad=self.freeplay_rad, initial_pitch_rad=a0,
+                               diverged=diverged, linear=linear, lyapunov=lyap,
+                               outer_growth_1_s=self._outer, forced=self._forced,
+                               unforced=None if ref is None else ref.regime)
+        self.settled_call = call
+        self._calls = (self._calls + [call.regime])[-self._settle_checks:]
+        self.settled = bool(call.settled and len(self._calls) == self._settle_checks
+                            and all(c == call.regime for c in self._calls))
+
+    def _with_settled(self, est: RegimeEstimate | None) -> RegimeEstimate | None:
+        """The published estimate with the settled fields; once settled, the settled call's
+        word and confidence replace the live window's."""
+        call = self.settled_call
+        unforced = None if self._reference is None else self._reference.regime
+        if self._forced:
+            amp = est.amplitude_rad if est is not None else (
+                call.amplitude_rad if call is not None else float("nan"))
+            freq = est.frequency_hz if est is not None else float("nan")
+            stats = dict(est.statistics) if est is not None else {}
+            return RegimeEstimate("forced", amp, freq, 0.0, 1.0, stats, settled=self.settled,
+                                  settled_regime="forced" if self.settled else None,
+                                  forced=True, unforced_regime=unforced)
+        if est is None:
+            return None
+        if self.settled and call is not None:
+            return replace(est, regime=call.regime, confidence=call.confidence, settled=True,
+                           settled_regime=call.regime, unforced_regime=unforced)
+        return replace(est, settled=False,
+                       settled_regime=call.regime if call is not None else None,
+                       unforced_regime=unforced)
 
     def mark_change(self) -> None:
         """A live parameter change: the published call stands until a whole window lies after
-        it (the window before mixes two conditions)."""
+        it (the window before mixes two conditions); the settled call starts a new record
+        (and forgets the reference: set the new condition's with :meth:`set_reference`)."""
         self._eligible_from = max(self._eligible_from, self._seen + self._n)
+        self._reset_record()
+        self._reference = None
         self._pending, self._pending_samples, self._pending_updates = None, 0, 0
 
     def set_freeplay(self, freeplay_rad: float) -> None:
@@ -673,10 +1251,19 @@ class RegimeMonitor:
         return cand, growing
 
     def update(self, pitch_block, diverged: bool = False) -> RegimeEstimate | None:
-        """Append pitch samples [rad] (1-D) and return the published estimate (or None)."""
+        """Append pitch samples [rad] (1-D) and return the published estimate (or None).
+
+        The estimate carries ``settled``: the batch call (:func:`classify_record`) of the
+        record since the last change (the latest record_s of it), re-run every
+        settle_every_s once settle_record_s of it are in, agreed over settle_checks runs and
+        settled itself; from then on the estimate's regime and confidence are that call's, so
+        the live label converges to the settled one. While forced (:meth:`set_forced`) the
+        regime is ``forced``."""
         block = np.asarray(pitch_block, dtype=float).ravel()
         if block.size:
             self._append(block)
+            self._append_record(block)
+        self._settle(bool(diverged or self._diverged))
         n_have = min(self._len, self._n)
         x = self._buf[self._len - n_have: self._len]
         a0 = self._fixed_initial if self._fixed_initial is not None else self._initial
@@ -695,9 +1282,9 @@ class RegimeMonitor:
                              growing=0.0, agreement=1.0, held=0.0)
                 self.last = RegimeEstimate("divergent", est.amplitude_rad, est.frequency_hz,
                                            est.growth_rate_1_s, 1.0, stats)
-            return self.last
+            return self._publish(self.last)
         if self._seen < self._eligible_from or n_have < self._n:
-            return self.last
+            return self._publish(self.last)
         t = np.arange(n_have) / self.sample_rate_hz
         est = _classify(t, x, 0, a0, self.freeplay_rad, False, self.thresholds)
         self.window = est
@@ -718,13 +1305,18 @@ class RegimeMonitor:
                 self.published = cand
                 self._pending, self._pending_samples, self._pending_updates = None, 0, 0
         if self.published is None:
-            return None
+            return self._publish(None)
         agree = [c for r, c in self._history if r == self.published]
         agreement = len(agree) / len(self._history)
         confidence = float(np.mean(agree)) * agreement if agree else 0.0
         stats = dict(est.statistics, window_regime=float(REGIMES.index(est.regime)),
                      growing=float(growing), agreement=agreement,
                      held=float(cand != self.published))
-        self.last = RegimeEstimate(self.published, est.amplitude_rad, est.frequency_hz,
-                                   est.growth_rate_1_s, confidence, stats)
-        return self.last
+        return self._publish(RegimeEstimate(self.published, est.amplitude_rad, est.frequency_hz,
+                                            est.growth_rate_1_s, confidence, stats))
+
+    def _publish(self, est: RegimeEstimate | None) -> RegimeEstimate | None:
+        out = self._with_settled(est)
+        if out is not None:
+            self.last = out
+        return out
