@@ -1,7 +1,10 @@
 """Aero chain speed: DLM at the config's ~20 reduced frequencies + Roger fit for the default fin,
-and a cached start (config -> GAF + RFA from the npz cache). Prints one JSON object; times are
-also given as ratios to a reference numpy operation (a 400 x 400 LU solve) timed in the same
-process, so they compare across machines. Targets: cold chain < 5 s, cached start < 0.5 s.
+the chain through its disk memo cold and cached (config -> structure -> one npz read:
+system.structure_model + system.aero_model), and the whole model as the node builds it
+(system.build_aeroelastic_model) cold and warm, for a fixed and a matched Mach number. Prints
+one JSON object; times are also given as ratios to a reference numpy operation (a 400 x 400 LU
+solve) and to bench/_calibration.py's reference, timed in the same process, so they compare
+across machines. Targets: cold chain < 5 s, cached start < 0.5 s.
 
 Run: .venv/bin/python bench/bench_aero.py
 """
@@ -27,11 +30,10 @@ def _best(fn, repeat):
 
 def main() -> int:
     from flutter_sim import config
-    from flutter_sim.aero.chain import aero_chain, fit_settings
+    from flutter_sim.aero.chain import FIXED_FIT_SETTINGS, fit_settings
     from flutter_sim.aero.gaf import generalized_aerodynamic_forces
     from flutter_sim.aero.rfa import rational_function_fit
-    from flutter_sim.structure.fin import build_fin_model
-    from flutter_sim.structure.modes import modal_basis
+    from flutter_sim.system import aero_model, build_aeroelastic_model, structure_model
 
     rng = np.random.default_rng(0)
     a = rng.normal(size=(400, 400)) + 400 * np.eye(400)
@@ -39,28 +41,40 @@ def main() -> int:
     reference = _best(lambda: np.linalg.solve(a, rhs), 20)
 
     cfg = config.load_fin_config()
-    fin = build_fin_model(cfg)
-    basis = modal_basis(fin, "fm", cfg.modes.count)
+    fin, basis, _ = structure_model(cfg, "fm", cfg.modes.count)
     r = cfg.rfa
     t0 = time.perf_counter()
-    gaf = generalized_aerodynamic_forces(fin, basis, cfg.aero, cache_dir=False)
+    gaf = generalized_aerodynamic_forces(fin, basis, cfg.aero)
     t_dlm = time.perf_counter() - t0
     t0 = time.perf_counter()
     fit = rational_function_fit(gaf, **fit_settings(r))
     t_rfa = time.perf_counter() - t0
 
+    def chain(tmp):
+        c = config.load_fin_config()
+        f, b, structure = structure_model(c, "fm", c.modes.count)
+        aero_model(structure, c.aero, c.rfa, FIXED_FIT_SETTINGS, fin=f, basis=b, cache_dir=tmp)
+
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        aero_chain(cfg, "fm", cache_dir=tmp)  # cold: builds and stores
+        chain(tmp)  # cold: builds and stores
         t_cold = time.perf_counter() - t0
+        t_warm = _best(lambda: chain(tmp), 5)
 
-        def warm():
-            c = config.load_fin_config()
-            aero_chain(c, "fm", cache_dir=tmp)
-        t_warm = _best(warm, 5)
+    models = {}
+    for name, over in (("fixed_mach", {}), ("matched_mach", {"aero.mach": "matched"})):
+        with tempfile.TemporaryDirectory() as tmp:
+            def model():
+                build_aeroelastic_model(config.load_fin_config().replace(**over), "fm",
+                                        cache_dir=tmp)
+            t0 = time.perf_counter()
+            model()
+            models[f"model_{name}_cold_s"] = time.perf_counter() - t0
+            models[f"model_{name}_warm_s"] = _best(model, 5)
+    cal = calibration()
 
     out = {
-        "calibration": calibration(),   # this machine's speed now (bench/_calibration.py)
+        "calibration": cal,   # this machine's speed now (bench/_calibration.py)
         "benchmark": "aero",
         "boxes": cfg.aero.chordwise_boxes * cfg.aero.spanwise_boxes,
         "reflection_plane": cfg.aero.reflection_plane,
@@ -74,6 +88,10 @@ def main() -> int:
         "reference_solve400_s": reference,
         "dlm_plus_rfa_over_reference": (t_dlm + t_rfa) / reference,
         "cached_start_over_reference": t_warm / reference,
+        "cold_chain_over_calibration": t_cold / cal["reference_s"],
+        "cached_start_over_calibration": t_warm / cal["reference_s"],
+        **models,
+        **{k[:-2] + "_over_calibration": v / cal["reference_s"] for k, v in models.items()},
         "rfa_error_overall": fit.relative_error_overall,
         "targets_met": {"dlm_plus_rfa_under_5_s": t_dlm + t_rfa < 5.0,
                         "cached_start_under_0_5_s": t_warm < 0.5},

@@ -12,7 +12,7 @@ import pytest
 
 from flutter_sim.analysis.agard445 import EXPERIMENT, MEASURED_FREQUENCIES_HZ
 from flutter_sim.analysis.agard445 import OMEGA_ALPHA_RAD_S as EXPERIMENT_OMEGA_ALPHA
-from flutter_sim.aero.cache import config_key
+from flutter_sim.aero.chain import FIXED_FIT_SETTINGS
 from flutter_sim.cli import main
 from flutter_sim.config import load_fin_config
 from flutter_sim.analysis.speed_index import frustum_volume
@@ -96,8 +96,11 @@ def test_first_torsion_is_mesh_converged(cfg):
 
 
 def test_the_aero_cache_is_keyed_on_mach(cfg):
-    a = config_key(cfg.replace(**{"aero.mach": 0.499}), "direct", 4)
-    b = config_key(cfg.replace(**{"aero.mach": 0.678}), "direct", 4)
+    from flutter_sim.system import aero_model, structure_model
+
+    fin, basis, structure = structure_model(cfg, "direct", 4)
+    a, b = (aero_model.key(structure, cfg.aero.at_mach(m), cfg.rfa, FIXED_FIT_SETTINGS, fin, basis)
+            for m in (0.499, 0.678))
     assert a != b
 
 

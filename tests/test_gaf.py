@@ -1,4 +1,5 @@
-"""Generalized aerodynamic forces of the fin (Eqs. 5, 7), their convergence, cache and CLI.
+"""Generalized aerodynamic forces of the fin (Eqs. 5, 7), their convergence and CLI (the disk
+memo of the chain: tests/test_aero_cache.py).
 
 References: Lee & Kim (1995) Table 2, V-g flutter 140.5 m/s, 113.6 Hz, k = 0.397 (7 x 7 DLM
 boxes, M = 0); shared/reference/fin_planform.yaml: with the reconstructed planform and the root
@@ -6,14 +7,13 @@ reflection plane an independent chain lands within 0.5 % of 140.5 m/s, without i
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from flutter_sim import config
 from flutter_sim.analysis import flutter
-from flutter_sim.aero import cache, chain, dlm
+from flutter_sim.aero import dlm
 from flutter_sim.aero.gaf import (fe_aerodynamic_matrices, generalized_aerodynamic_forces,
                                   generalized_matrices)
 from flutter_sim.aero.lattice import lattice_from_config
@@ -73,7 +73,7 @@ def test_vg_flutter_with_and_without_the_reflection_plane(fin_cfg, basis_name):
     speeds = {}
     for image in (True, False):
         aero = cfg.replace(**{"aero.reflection_plane": image}).aero
-        gaf = generalized_aerodynamic_forces(fin, basis, aero, cache_dir=False)
+        gaf = generalized_aerodynamic_forces(fin, basis, aero)
         r = flutter.vg_flutter(basis.generalized_mass, flutter.linear_stiffness(basis),
                                gaf.reduced_frequencies, gaf.matrices, gaf.reference_half_chord_m,
                                RHO)
@@ -83,61 +83,6 @@ def test_vg_flutter_with_and_without_the_reflection_plane(fin_cfg, basis_name):
     assert with_image.frequency_hz == pytest.approx(113.6, rel=0.02)
     assert with_image.reduced_frequency == pytest.approx(0.397, rel=0.02)
     assert speeds[False].speed_m_s / 140.5 == pytest.approx(0.94, abs=0.015)
-
-
-def test_cache_hit_stale_key_and_corrupt_file(fin_cfg, tmp_path):
-    cfg, fin, basis = fin_cfg
-    first = generalized_aerodynamic_forces(fin, basis, cfg.aero, cache_dir=tmp_path)
-    files = sorted(tmp_path.glob("gaf-*.npz"))
-    assert len(files) == 1
-    again = generalized_aerodynamic_forces(fin, basis, cfg.aero, cache_dir=tmp_path)
-    np.testing.assert_array_equal(again.matrices, first.matrices)
-    # a changed aero config gets its own key, never the stale entry
-    other = cfg.replace(**{"aero.reflection_plane": False}).aero
-    changed = generalized_aerodynamic_forces(fin, basis, other, cache_dir=tmp_path)
-    assert len(list(tmp_path.glob("gaf-*.npz"))) == 2
-    assert np.abs(changed.matrices - first.matrices).max() > 0.01 * np.abs(first.matrices).max()
-    # a corrupt file is rebuilt, not trusted
-    files[0].write_bytes(b"not an npz file")
-    rebuilt = generalized_aerodynamic_forces(fin, basis, cfg.aero, cache_dir=tmp_path)
-    np.testing.assert_array_equal(rebuilt.matrices, first.matrices)
-    assert cache.load_arrays("gaf", cache.array_key("nothing"), ("matrices",), tmp_path) is None
-
-
-def test_config_keyed_chain_and_environment_directory(tmp_path, monkeypatch):
-    cfg = config.load_fin_config()
-    monkeypatch.setenv("FLUTTER_SIM_CACHE", str(tmp_path / "env"))
-    assert cache.cache_directory() == tmp_path / "env"
-    gaf, fit = chain.aero_chain(cfg, "fm")
-    assert len(list((tmp_path / "env").glob("*.npz"))) == 3  # gaf (with the gust column), rfa, rfg
-    gaf2, fit2 = chain.aero_chain(cfg, "fm")
-    np.testing.assert_array_equal(fit2.coefficients, fit.coefficients)
-    np.testing.assert_array_equal(gaf2.matrices, gaf.matrices)
-    # every section the chain depends on moves the key, and every fit setting; sensors and
-    # damping do not
-    k0 = chain.chain_key(cfg, "fm", 6)
-    assert chain.chain_key(cfg.replace(**{"hinge.k_alpha_nm_per_rad": 100.0}), "fm", 6) != k0
-    for key, value in (("rfa.lag_count", 3), ("rfa.k_max", 1.2), ("rfa.lag_bounds", [0.05, 2.0]),
-                       ("rfa.match_steady", False), ("rfa.min_lag_ratio", 1.4),
-                       ("aero.mach", 0.3), ("fictitious_mass.factor", 1000.0)):
-        assert chain.chain_key(cfg.replace(**{key: value}), "fm", 6) != k0, key
-    assert chain.chain_key(cfg, "direct", 6) != k0 and chain.chain_key(cfg, "fm", 5) != k0
-    assert chain.chain_key(cfg.replace(**{"damping.modal_damping_ratio": 0.01}), "fm", 6) == k0
-    # the fit settings that are not config are in the key too
-    monkeypatch.setitem(chain.FIXED_FIT_SETTINGS, "max_iterations", 10)
-    assert chain.chain_key(cfg, "fm", 6) != k0
-
-
-def test_code_version_follows_the_source(tmp_path):
-    """The key's code version digests the source of the chain's modules: an edit moves it."""
-    src = tmp_path / "gaf.py"
-    src.write_text("a = 1\n")
-    before = cache.source_digest([src])
-    src.write_text("a = 2\n")
-    assert cache.source_digest([src]) != before
-    root = Path(cache.__file__).resolve().parents[1]
-    assert all((root / m).is_file() for m in cache.SOURCE_MODULES)
-    assert cache.CODE_TAG in cache.code_version() and "panelaero-" in cache.code_version()
 
 
 def test_cli_aero_prints_lift_slope_and_centre_of_pressure(capsys):
@@ -153,17 +98,3 @@ def test_cli_aero_prints_lift_slope_and_centre_of_pressure(capsys):
     assert np.asarray(out["reduced_frequencies"]).tolist() == [0.0, 0.4]
     q = np.asarray(out["Q_real"]) + 1j * np.asarray(out["Q_imag"])
     assert q.shape == (2, 6, 6)
-
-
-def test_cache_is_storage_only():
-    """The arrows point one way: chain -> gaf, rfa -> cache; cache imports none of them."""
-    import ast
-
-    tree = ast.parse(Path(cache.__file__).read_text())
-    imported = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom):
-            imported |= {f"{node.module}.{a.name}" for a in node.names} | {node.module or ""}
-        elif isinstance(node, ast.Import):
-            imported |= {a.name for a in node.names}
-    assert not any(m.split(".")[-1] in ("gaf", "rfa", "chain") for m in imported), imported

@@ -8,21 +8,25 @@ tests/test_sears.py.
 import numpy as np
 import pytest
 
-from flutter_sim import config
-from flutter_sim.aero import chain as aero_chain_mod, rfa
+from flutter_sim import config, system
+from flutter_sim.aero import rfa
+from flutter_sim.aero.chain import FIXED_FIT_SETTINGS
 from flutter_sim.aero.gaf import fe_aerodynamic_matrices, generalized_matrices_with_gust
-from flutter_sim.structure.fin import build_fin_model
-from flutter_sim.structure.modes import modal_basis
+
+
+def _aero(cfg, d):
+    """The model's aero chain (system.aero_model, the disk memo) in the cache directory d."""
+    fin, basis, structure = system.structure_model(cfg, "fm", 6)
+    out = system.aero_model(structure, cfg.aero, cfg.rfa, FIXED_FIT_SETTINGS, fin=fin,
+                            basis=basis, cache_dir=d)
+    return fin, basis, out.gaf, out.rfa, out.gust_rfa
 
 
 @pytest.fixture(scope="module")
 def chain(tmp_path_factory):
     cfg = config.load_fin_config()
-    fin = build_fin_model(cfg)
-    basis = modal_basis(fin, "fm", 6, fm_factor=cfg.fictitious_mass.factor,
-                        fm_reference=cfg.fictitious_mass.reference)
     d = tmp_path_factory.mktemp("aero")
-    gaf, fit, gfit = aero_chain_mod.aero_chain_with_gust(cfg, "fm", 6, cache_dir=d, fin=fin, basis=basis)
+    fin, basis, gaf, fit, gfit = _aero(cfg, d)
     return cfg, fin, basis, gaf, fit, gfit, d
 
 
@@ -70,13 +74,14 @@ def test_gust_column_fit_on_the_motion_lags_within_two_percent_per_mode(chain):
 
 def test_gust_terms_are_cached_with_the_chain(chain):
     cfg, fin, basis, gaf, fit, gfit, d = chain
-    assert sorted(p.name.split("-")[0] for p in d.glob("*.npz")) == ["gaf", "rfa", "rfg"]
-    gaf2, _, gfit2 = aero_chain_mod.aero_chain_with_gust(cfg, "fm", 6, cache_dir=d)
+    # one entry holds the whole chain: Q_hh and Q_hg, the motion fit and the gust fit
+    assert [p.name.split("-")[0] for p in d.glob("*.npz")] == ["aero"]
+    _, _, gaf2, _, gfit2 = _aero(cfg, d)
     np.testing.assert_array_equal(gaf2.gust, gaf.gust)
     np.testing.assert_array_equal(gfit2.coefficients, gfit.coefficients)
-    # a corrupt gust-fit file is rebuilt, not trusted
-    next(d.glob("rfg-*.npz")).write_bytes(b"junk")
-    _, _, gfit3 = aero_chain_mod.aero_chain_with_gust(cfg, "fm", 6, cache_dir=d, fin=fin, basis=basis)
+    # a corrupt entry is rebuilt, not trusted
+    next(d.glob("aero-*.npz")).write_bytes(b"junk")
+    _, _, _, _, gfit3 = _aero(cfg, d)
     np.testing.assert_allclose(gfit3.coefficients, gfit.coefficients, rtol=1e-9, atol=1e-12)
 
 

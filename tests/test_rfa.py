@@ -73,7 +73,7 @@ def fin_chain(tmp_path_factory):
     cfg = config.load_fin_config()
     fin = build_fin_model(cfg)
     basis = modal_basis(fin, "fm", 6)
-    gaf = generalized_aerodynamic_forces(fin, basis, cfg.aero, cache_dir=False)
+    gaf = generalized_aerodynamic_forces(fin, basis, cfg.aero)
     return cfg, fin, basis, gaf
 
 

@@ -1,168 +1,134 @@
-"""The aero chain of a fin config: Q_hh(k) on the modal basis (Eq. 7) and its Roger fit (Eq. 8),
-with the gust column Q_hg(k) (aero/gust.py) and its Roger fit on the same lags
-(rfa.gust_column_fit), read from the disk cache when the key matches, else built and stored.
+"""The aero chain of a fin: Q_hh(k) on the modal basis (Eq. 7), its Roger fit (Eq. 8), the gust
+column Q_hg(k) (aero/gust.py) fitted on the same lags (rfa.gust_column_fit), and, for matched
+Mach, the tables at every ``aero.mach_table`` Mach number with common lags (aero/mach.py).
 
-Arrows: chain -> gaf (DLM tables), rfa (the fit), cache (files and keys) -> config. Neither gaf
-nor rfa knows about the chain. The key (cache.config_key) hashes every config section the chain
-depends on (the ``rfa`` section holds the fit settings), the fit settings that are not config
-(:data:`FIXED_FIT_SETTINGS`), the basis, N and the code version.
+Pure steps: functions of their arguments, no file, no cache. The disk memo stands at one
+boundary around :func:`aero_chain` (flutter_sim/system/, aero/cache.memoised), whose key
+hashes the ``aero`` and ``rfa`` sections (every fit setting), the fixed fit settings and
+what the FinModel and ModalBasis were built from; :func:`computed_on` is its check that a
+stored result belongs to the basis at hand.
+
+Arrows: chain -> gaf (DLM tables), rfa (the fits), mach (the tables) -> config.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import numpy as np
+
 from flutter_sim import config
-from flutter_sim.aero import cache
 from flutter_sim.aero.gaf import GeneralizedAerodynamicForces, generalized_aerodynamic_forces
 from flutter_sim.aero.mach import MachTable
 from flutter_sim.aero.rfa import (RogerFit, RogerGustFit, common_lag_fit, gust_column_fit,
                                   rational_function_fit)
 
-__all__ = ["aero_chain", "aero_chain_with_gust", "mach_tables", "gust_fit", "fit_settings",
-           "FIXED_FIT_SETTINGS", "chain_key"]
+__all__ = ["AeroChain", "aero_chain", "mach_tables", "gust_fit", "fit_settings",
+           "FIXED_FIT_SETTINGS", "computed_on"]
 
 #: settings of rational_function_fit that are not config keys (part of the cache key)
 FIXED_FIT_SETTINGS = {"weights": None, "initial_lags": None, "max_iterations": 4000}
 
-
-def fit_settings(r: config.Rfa) -> dict:
-    """Keyword arguments of rational_function_fit for the config's ``rfa`` section."""
-    return dict(lag_count=r.lag_count, lag_bounds=tuple(r.lag_bounds), k_max=r.k_max,
-                match_steady=r.match_steady, min_lag_ratio=r.min_lag_ratio, **FIXED_FIT_SETTINGS)
+#: a stored chain belongs to a basis whose shapes agree with the stored ones to this fraction of
+#: their largest entry (eigenvectors differ ~5e-11 between BLAS thread counts)
+SHAPES_RTOL = 1e-8
 
 
-def _key_settings(cfg: config.FinConfig) -> dict:
-    settings = fit_settings(cfg.rfa)
-    settings["lag_bounds"] = list(settings["lag_bounds"])
-    return settings
+@dataclass(frozen=True, eq=False)
+class AeroChain:
+    """What the model needs from the aerodynamics.
 
-
-def chain_key(cfg: config.FinConfig, basis_name: str, n_modes: int) -> str:
-    """The cache key of (gaf, rfa) for a config, basis and N (every fit setting, code version)."""
-    return cache.config_key(cfg, basis_name, n_modes, fit=_key_settings(cfg))
-
-
-def _fixed_mach(cfg: config.FinConfig) -> config.FinConfig:
-    """The config at one Mach number: a matched config at the lowest table Mach number."""
-    if cfg.aero.matched:
-        return cfg.replace(**{"aero.mach": float(cfg.aero.mach_table[0])})
-    return cfg
-
-
-def _fin_and_basis(cfg, basis_name, n, fin, basis):
-    if basis is None:
-        from flutter_sim.structure.fin import build_fin_model
-        from flutter_sim.structure.modes import modal_basis
-
-        fin = build_fin_model(cfg) if fin is None else fin
-        basis = modal_basis(fin, basis_name, n, fm_factor=cfg.fictitious_mass.factor,
-                            fm_reference=cfg.fictitious_mass.reference)
-    elif fin is None:
-        raise ValueError("aero_chain: a basis needs its fin")
-    return fin, basis
-
-
-def aero_chain(cfg: config.FinConfig, basis_name: str = "fm", n_modes: int | None = None,
-               cache_dir=None, fin=None, basis=None):
-    """(gaf, rfa) of a fin config, from the cache when its key matches, else built and stored.
-
-    fin, basis: the FinModel and ModalBasis when the caller has them (else built on a miss, with
-    the config's fictitious mass). cache_dir: None = the default cache, a path, or False (none).
-    A matched-Mach config (aero.mach: matched) gives the chain at its lowest table Mach number;
-    :func:`mach_tables` gives all of them.
+    gaf: Q_hh(k) (and Q_hg) at the model's Mach number; rfa: its Roger fit (Eq. 8);
+    gust_rfa: the gust column's fit on the same lags; mach_table: the matched-Mach tables
+    (gaf, rfa, gust_rfa are then its lowest table), else None; shapes_full: (n_full, N) the
+    mode shapes the tables were computed on.
     """
-    return aero_chain_with_gust(cfg, basis_name, n_modes, cache_dir, fin, basis)[:2]
+
+    gaf: GeneralizedAerodynamicForces
+    rfa: RogerFit
+    gust_rfa: RogerGustFit
+    shapes_full: np.ndarray
+    mach_table: MachTable | None = None
+
+    def to_arrays(self) -> dict:
+        """Named arrays for the disk cache (aero/cache.py), each part under its field name."""
+        out = {"shapes_full": np.asarray(self.shapes_full)}
+        for part in ("gaf", "rfa", "gust_rfa", "mach_table"):
+            obj = getattr(self, part)
+            if obj is not None:
+                out.update({f"{part}.{n}": v for n, v in obj.to_arrays().items()})
+        return out
+
+    @classmethod
+    def from_arrays(cls, d: dict | None) -> "AeroChain | None":
+        """The inverse of to_arrays, or None when a part is missing or not sound."""
+        if d is None:
+            return None
+        gaf = GeneralizedAerodynamicForces.from_arrays(_part(d, "gaf."))
+        fit = RogerFit.from_arrays(_part(d, "rfa."))
+        gfit = RogerGustFit.from_arrays(_part(d, "gust_rfa."))
+        table = _part(d, "mach_table.")
+        table = None if table is None else MachTable.from_arrays(table)
+        if gaf is None or fit is None or gfit is None or (table is None and "mach_table.machs" in d):
+            return None
+        return cls(gaf=gaf, rfa=fit, gust_rfa=gfit, shapes_full=d["shapes_full"], mach_table=table)
 
 
-def gust_fit(cfg: config.FinConfig, gaf: GeneralizedAerodynamicForces,
-             fit: RogerFit) -> RogerGustFit:
-    """The Roger fit of gaf.gust on the lags of ``fit`` over the config's k <= rfa.k_max."""
-    return gust_column_fit(gaf, fit, k_max=cfg.rfa.k_max, match_steady=cfg.rfa.match_steady)
+def _part(d: dict, prefix: str) -> dict | None:
+    out = {n[len(prefix):]: v for n, v in d.items() if n.startswith(prefix)}
+    return out or None
 
 
-def aero_chain_with_gust(cfg: config.FinConfig, basis_name: str = "fm", n_modes: int | None = None,
-                         cache_dir=None, fin=None, basis=None):
-    """(gaf, rfa, gust_rfa): :func:`aero_chain` plus the Roger fit of the gust column Q_hg on
-    the motion fit's lags (shared lag roots, Karpel/Roger), cached under the same key."""
-    cfg = _fixed_mach(cfg)
-    n = cfg.modes.count if n_modes is None else int(n_modes)
-    key = None
-    if cache_dir is not False:
-        key = chain_key(cfg, basis_name, n)
-        gaf = GeneralizedAerodynamicForces.from_arrays(
-            cache.load_arrays("gaf", key, GeneralizedAerodynamicForces.ARRAYS, cache_dir))
-        fit = RogerFit.from_arrays(cache.load_arrays("rfa", key, RogerFit.ARRAYS, cache_dir))
-        if gaf is not None and fit is not None and gaf.gust is not None:
-            gfit = RogerGustFit.from_arrays(
-                cache.load_arrays("rfg", key, RogerGustFit.ARRAYS, cache_dir))
-            if gfit is None:  # one linear least squares on the stored table and lags
-                gfit = gust_fit(cfg, gaf, fit)
-                cache.save_arrays("rfg", key, gfit.to_arrays(), cache_dir)
-            return gaf, fit, gfit
-    fin, basis = _fin_and_basis(cfg, basis_name, n, fin, basis)
-    gaf = generalized_aerodynamic_forces(fin, basis, cfg.aero, cache_dir=False)
-    fit = rational_function_fit(gaf, **fit_settings(cfg.rfa))
-    gfit = gust_fit(cfg, gaf, fit)
-    if key is not None:
-        cache.save_arrays("gaf", key, gaf.to_arrays(), cache_dir)
-        cache.save_arrays("rfa", key, fit.to_arrays(), cache_dir)
-        cache.save_arrays("rfg", key, gfit.to_arrays(), cache_dir)
-    return gaf, fit, gfit
+def fit_settings(r: config.Rfa, fixed: dict | None = None) -> dict:
+    """Keyword arguments of rational_function_fit for the config's ``rfa`` section and the
+    settings that are not config (``fixed``, default :data:`FIXED_FIT_SETTINGS`)."""
+    return dict(lag_count=r.lag_count, lag_bounds=tuple(r.lag_bounds), k_max=r.k_max,
+                match_steady=r.match_steady, min_lag_ratio=r.min_lag_ratio,
+                **(FIXED_FIT_SETTINGS if fixed is None else fixed))
 
 
-_MACH_FITS = ("machs", "coefficients", "lags", "reference_half_chord_m", "reduced_frequencies",
-              "relative_error_overall", "relative_error_entries", "lag_bounds", "match_steady")
+def gust_fit(rfa: config.Rfa, gaf: GeneralizedAerodynamicForces, fit: RogerFit) -> RogerGustFit:
+    """The Roger fit of gaf.gust on the lags of ``fit`` over k <= rfa.k_max."""
+    return gust_column_fit(gaf, fit, k_max=rfa.k_max, match_steady=rfa.match_steady)
 
 
-def mach_tables(cfg: config.FinConfig, basis_name: str = "fm", n_modes: int | None = None,
-                cache_dir=None, fin=None, basis=None) -> MachTable:
-    """GAF tables at every Mach number of ``aero.mach_table`` and their Roger fits (the config's
-    fit settings) with common lags, those of the lowest table's own fit, for matched Mach
-    (aero/mach.py). Each GAF table is cached on
-    its own (aero/gaf.py), the joint fit under chain_key + the table's Mach numbers."""
-    n = cfg.modes.count if n_modes is None else int(n_modes)
-    machs = [float(m) for m in cfg.aero.mach_table]
-    need = [None]
-
-    def fin_basis():
-        if need[0] is None:
-            need[0] = _fin_and_basis(cfg, basis_name, n, fin, basis)
-        return need[0]
-
-    gafs = []
-    for m in machs:
-        f, b = fin_basis()
-        gafs.append(generalized_aerodynamic_forces(f, b, cfg.aero.at_mach(m), cache_dir=cache_dir))
-    key = None
-    if cache_dir is not False:
-        key = cache.config_key(cfg, basis_name, n, fit=_key_settings(cfg), machs=machs,
-                               table="lags-of-table-0")
-        d = cache.load_arrays("machfit", key, _MACH_FITS, cache_dir)
-        if d is not None and d["coefficients"].shape[0] == len(machs):
-            per_table = ("coefficients", "relative_error_overall", "relative_error_entries")
-            fits = tuple(RogerFit.from_arrays({**d, **{n: d[n][i] for n in per_table}})
-                         for i in range(len(machs)))
-            if all(f is not None for f in fits):
-                return MachTable(machs=machs, gafs=tuple(gafs), fits=fits,
-                                 gust_fits=_gust_fits(cfg, gafs, fits))
+def mach_tables(fin, basis, aero: config.Aero, rfa: config.Rfa,
+                fixed_fit_settings: dict | None = None) -> MachTable:
+    """GAF tables at every Mach number of ``aero.mach_table``, their Roger fits (the ``rfa``
+    settings) with common lags, those of the lowest table's own fit, and each table's gust
+    column fitted on them (aero/mach.py)."""
+    machs = [float(m) for m in aero.mach_table]
+    gafs = [generalized_aerodynamic_forces(fin, basis, aero.at_mach(m)) for m in machs]
     # the lags of the lowest table's own fit (Mach 0 by default: the paper's model, unchanged);
     # a joint lag search over 0..0.6 fits 0.03-0.07 % too, but its high-k A2 leaves mode 2
     # slightly unstable below 10 m/s
-    fits = tuple(common_lag_fit(gafs, lag_table=0, **fit_settings(cfg.rfa)))
-    if key is not None:
-        f0 = fits[0]
-        cache.save_arrays("machfit", key, {
-            "machs": machs, "coefficients": [f.coefficients for f in fits], "lags": f0.lags,
-            "reference_half_chord_m": f0.reference_half_chord_m,
-            "reduced_frequencies": f0.reduced_frequencies,
-            "relative_error_overall": [f.relative_error_overall for f in fits],
-            "relative_error_entries": [f.relative_error_entries for f in fits],
-            "lag_bounds": f0.lag_bounds, "match_steady": f0.match_steady}, cache_dir)
-    return MachTable(machs=machs, gafs=tuple(gafs), fits=fits, gust_fits=_gust_fits(cfg, gafs, fits))
+    fits = tuple(common_lag_fit(gafs, lag_table=0, **fit_settings(rfa, fixed_fit_settings)))
+    gust_fits = (None if any(g.gust is None for g in gafs)
+                 else tuple(gust_fit(rfa, g, f) for g, f in zip(gafs, fits)))
+    return MachTable(machs=machs, gafs=tuple(gafs), fits=fits, gust_fits=gust_fits)
 
 
-def _gust_fits(cfg, gafs, fits):
-    """The gust column of each Mach table fitted on the common lags (one linear least squares
-    per table, not cached: the tables and lags are), or None when a table has no gust column."""
-    if any(g.gust is None for g in gafs):
-        return None
-    return tuple(gust_fit(cfg, g, f) for g, f in zip(gafs, fits))
+def aero_chain(fin, basis, aero: config.Aero, rfa: config.Rfa,
+               fixed_fit_settings: dict | None = None) -> AeroChain:
+    """The aero chain of a FinModel and ModalBasis: DLM Q(k) (Eq. 7) at ``aero``, its Roger fit
+    (Eq. 8) with the ``rfa`` settings and the gust column's fit on its lags. With
+    ``aero.mach: matched``, the tables at every ``aero.mach_table`` Mach number
+    (:func:`mach_tables`); the chain's gaf, rfa and gust_rfa are then those of the lowest.
+    fixed_fit_settings: the fit settings that are not config (default FIXED_FIT_SETTINGS)."""
+    if aero.matched:
+        table = mach_tables(fin, basis, aero, rfa, fixed_fit_settings)
+        return AeroChain(gaf=table.gafs[0], rfa=table.fits[0],
+                         gust_rfa=table.gust_fit_at(float(table.machs[0])),
+                         shapes_full=basis.shapes_full, mach_table=table)
+    gaf = generalized_aerodynamic_forces(fin, basis, aero)
+    fit = rational_function_fit(gaf, **fit_settings(rfa, fixed_fit_settings))
+    return AeroChain(gaf=gaf, rfa=fit, gust_rfa=gust_fit(rfa, gaf, fit),
+                     shapes_full=basis.shapes_full)
+
+
+def computed_on(chain: AeroChain, basis, **_) -> bool:
+    """True when ``chain`` was computed on mode shapes that agree with ``basis``'s (the cache's
+    check of a hit: a structure source whose key missed an input is caught here)."""
+    mine, theirs = np.asarray(basis.shapes_full), np.asarray(chain.shapes_full)
+    return (mine.shape == theirs.shape
+            and bool(np.all(np.abs(mine - theirs) <= SHAPES_RTOL * np.abs(mine).max())))

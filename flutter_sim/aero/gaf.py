@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flutter_sim import config
-from flutter_sim.aero import cache, dlm
+from flutter_sim.aero import dlm
 from flutter_sim.aero.gust import DEFAULT_GUST_REFERENCE_X_M, gust_normalwash
 from flutter_sim.aero.interpolation import aero_interpolation
 from flutter_sim.aero.lattice import BoxLattice, lattice_from_config
@@ -143,29 +143,15 @@ def generalized_matrices_with_gust(fin, shapes_full: np.ndarray, aero: config.Ae
     return out, gust
 
 
-def generalized_aerodynamic_forces(fin, basis, aero: config.Aero, cache_dir=None,
+def generalized_aerodynamic_forces(fin, basis, aero: config.Aero,
                                    reduced_frequencies=None) -> GeneralizedAerodynamicForces:
-    """Q_hh(k) of Eq. (7) for a ModalBasis, cached on disk (aero/cache.py).
+    """Q_hh(k) of Eq. (7) and the gust column Q_hg(k) for a ModalBasis, at the reduced
+    frequencies ``reduced_frequencies`` (default aero.reduced_frequencies).
 
-    cache_dir: None = the default cache ($FLUTTER_SIM_CACHE or ~/.cache/flutter_sim), a path,
-    or False for no cache. The key hashes the FE mesh, the mode shapes, the aero config and the
-    code version, so a changed model never reuses a stale entry.
+    A pure step: the disk cache stands around the whole chain (aero/chain.py, system/).
     """
     ks = _ks(aero, reduced_frequencies)
-    key = None
-    if cache_dir is not False:
-        key = cache.array_key("gaf", fin.nodes, fin.elements, basis.shapes_full, ks,
-                              extra=[config.config_to_mapping(aero), basis.name,
-                                     None if getattr(fin, "config", None) is None
-                                     else config.config_to_mapping(fin.config.planform)])
-        hit = GeneralizedAerodynamicForces.from_arrays(
-            cache.load_arrays("gaf", key, GeneralizedAerodynamicForces.ARRAYS, cache_dir))
-        if hit is not None:
-            return hit
     mats, gust = generalized_matrices_with_gust(fin, basis.shapes_full, aero, ks)
-    gaf = GeneralizedAerodynamicForces(reduced_frequencies=ks, matrices=mats,
-                                       reference_half_chord_m=float(aero.reference_half_chord_m),
-                                       mach=float(aero.mach), gust=gust)
-    if key is not None:
-        cache.save_arrays("gaf", key, gaf.to_arrays(), cache_dir)
-    return gaf
+    return GeneralizedAerodynamicForces(reduced_frequencies=ks, matrices=mats,
+                                        reference_half_chord_m=float(aero.reference_half_chord_m),
+                                        mach=float(aero.mach), gust=gust)

@@ -74,6 +74,34 @@ class MachTable:
             object.__setattr__(self, "_gust_re", _interpolant(m, gq.real, kind))
             object.__setattr__(self, "_gust_im", _interpolant(m, gq.imag, kind))
 
+    def to_arrays(self) -> dict:
+        """Named arrays for the disk cache (aero/cache.py): ``machs`` and every table's arrays
+        under ``gafs.<i>.``, ``fits.<i>.``, ``gust_fits.<i>.``."""
+        out = {"machs": np.asarray(self.machs)}
+        for part in ("gafs", "fits", "gust_fits"):
+            for i, obj in enumerate(getattr(self, part) or ()):
+                out.update({f"{part}.{i}.{n}": v for n, v in obj.to_arrays().items()})
+        return out
+
+    @classmethod
+    def from_arrays(cls, d: dict | None) -> "MachTable | None":
+        """The inverse of to_arrays, or None when a table is not sound."""
+        if d is None:
+            return None
+        n = int(np.asarray(d["machs"]).size)
+        parts = {}
+        for part, kind in (("gafs", GeneralizedAerodynamicForces), ("fits", RogerFit),
+                           ("gust_fits", RogerGustFit)):
+            objs = [kind.from_arrays(_part(d, f"{part}.{i}.")) for i in range(n)]
+            parts[part] = tuple(objs)
+        if any(o is None for o in parts["gafs"] + parts["fits"]):
+            return None
+        gust = parts["gust_fits"]
+        if any(o is None for o in gust) and any(f"gust_fits.{i}.lags" in d for i in range(n)):
+            return None
+        return cls(machs=d["machs"], gafs=parts["gafs"], fits=parts["fits"],
+                   gust_fits=None if any(o is None for o in gust) else gust)
+
     @property
     def mach_range(self) -> tuple[float, float]:
         return float(self.machs[0]), float(self.machs[-1])
@@ -133,6 +161,12 @@ class MachTable:
             gust=(None if self.gust_fits is None
                   else np.asarray(self._gust_re(m)) + 1j * np.asarray(self._gust_im(m))),
             gust_reference_x_m=g0.gust_reference_x_m)
+
+
+def _part(d: dict, prefix: str) -> dict | None:
+    """The arrays of ``d`` named ``prefix + name``, as ``name``; None when there are none."""
+    out = {n[len(prefix):]: v for n, v in d.items() if n.startswith(prefix)}
+    return out or None
 
 
 def _interpolant(m, values, kind):

@@ -21,7 +21,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     options.add_basis(p, help="modal basis of Q(k)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--no-cache", action="store_true", dest="no_cache",
-                   help="do not read or write the on-disk cache")
+                   help="accepted for old scripts: this command computes Q(k) directly and "
+                   "reads no cache (the model's chain is cached: flutter-sim rfa)")
     return p
 
 
@@ -54,8 +55,7 @@ def run(args) -> int:
     loads = dlm.steady_incidence_loads(lat, dlm.pressure_influence_from_config(lat, aero, [0.0])[0])
     fin = build_fin_model(cfg)
     basis = modal_basis(fin, args.basis, cfg.modes.count)
-    gaf = generalized_aerodynamic_forces(fin, basis, aero, cache_dir=False if args.no_cache else None,
-                                         reduced_frequencies=ks)
+    gaf = generalized_aerodynamic_forces(fin, basis, aero, reduced_frequencies=ks)
     out = {
         "basis": args.basis, "n_modes": basis.n_modes, "boxes": lat.size,
         "reflection_plane": cfg.aero.reflection_plane, "mach": aero.mach,

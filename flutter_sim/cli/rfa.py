@@ -30,19 +30,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     import numpy as np
 
-    from flutter_sim.aero.chain import aero_chain_with_gust
-    from flutter_sim.config import load_fin_config
+    from flutter_sim.aero.chain import FIXED_FIT_SETTINGS
     from flutter_sim.analysis.flutter import AeroInterpolant, linear_stiffness, vg_flutter
-    from flutter_sim.structure.fin import build_fin_model
-    from flutter_sim.structure.modes import modal_basis
+    from flutter_sim.config import load_fin_config
+    from flutter_sim.system import aero_model, structure_model
 
     cfg = load_fin_config(args.config)
     args.basis = options.resolve_basis(args, cfg)
-    fin = build_fin_model(cfg)
-    basis = modal_basis(fin, args.basis, cfg.modes.count, fm_factor=cfg.fictitious_mass.factor,
-                        fm_reference=cfg.fictitious_mass.reference)
-    gaf, fit, gfit = aero_chain_with_gust(cfg, args.basis, cfg.modes.count, fin=fin, basis=basis,
-                                          cache_dir=False if args.no_cache else None)
+    fin, basis, structure = structure_model(cfg, args.basis, cfg.modes.count)
+    # the model's own chain (system.build_aeroelastic_model), through the same disk cache
+    chain = aero_model(structure, cfg.aero, cfg.rfa, FIXED_FIT_SETTINGS, fin=fin, basis=basis,
+                       cache_dir=False if args.no_cache else None)
+    gaf, fit, gfit = chain.gaf, chain.rfa, chain.gust_rfa
     # the V-g flutter k of the tabulated Q(k): where the fit matters most for the time model
     vg = vg_flutter(basis.generalized_mass, linear_stiffness(basis), gaf.reduced_frequencies,
                     gaf.matrices, gaf.reference_half_chord_m)

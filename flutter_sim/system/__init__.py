@@ -3,26 +3,61 @@
 This is the one place that strings the core together, so the CLI, the sweeps and the ROS node
 build exactly the same model from the same config:
 
-    FinConfig --build_fin_model--> FinModel --modal_basis--> ModalBasis (direct | nominal | fm)
-              --aero_chain (disk cache)--> GeneralizedAerodynamicForces Q(k), RogerFit (Eq. 8)
+    FinConfig --structure_model--> FinModel, ModalBasis (direct | nominal | fm), their inputs
+              --aero_model (the disk memo around chain.aero_chain)--> AeroChain:
+                  GeneralizedAerodynamicForces Q(k), RogerFit (Eq. 8), gust fit, Mach tables
               --sensor_rows--> AeroelasticModel (what the state space of Eq. 18 needs)
 
 The aerodynamic part (doublet lattice at every tabulated reduced frequency plus the Roger
-fit) dominates the cost; it is cached on disk keyed by a hash of every config section it
-depends on (flutter_sim.aero.chain, .cache), so a second start of the node is fast and a changed
-config never reuses a stale result.
+fit) dominates the cost; :data:`aero_model` memoises it on disk at this one boundary
+(aero/cache.memoised), so a second start of the node is fast and a changed config or code
+never reuses a stale result. Its key hashes ``structure`` (plain data naming everything the
+FinModel and ModalBasis were built from: :func:`structure_model` gives it), the ``aero`` and
+``rfa`` sections, the fit settings that are not config and the code version; it does not hash
+the FinModel and ModalBasis themselves (eigenvectors differ in their last bits between BLAS
+thread counts), but a hit is used only when its stored mode shapes agree with the basis's.
 """
 
 from __future__ import annotations
 
-from flutter_sim.aero.chain import aero_chain_with_gust, mach_tables
+from flutter_sim.aero import cache, chain
 from flutter_sim.config import FinConfig, config_digest
 from flutter_sim.dynamics.model import AeroelasticModel
 from flutter_sim.dynamics.sensors import sensor_rows
 from flutter_sim.structure.fin import build_fin_model
 from flutter_sim.structure.modes import BASIS_NAMES, modal_basis
 
-__all__ = ["build_aeroelastic_model"]
+__all__ = ["build_aeroelastic_model", "structure_model", "aero_model", "STRUCTURE_SECTIONS"]
+
+#: config sections the plate FE model and its modal bases are built from
+STRUCTURE_SECTIONS = ("planform", "thickness", "material", "mesh", "support", "hinge",
+                      "fictitious_mass")
+
+
+def structure_model(cfg: FinConfig, basis: str, n_modes: int):
+    """(FinModel, ModalBasis, inputs): where the structure comes from, and ``inputs``, the plain
+    data :data:`aero_model` keys on in their place (the source, the config sections it reads,
+    the basis and N). A new structure source branches here and names all of its inputs."""
+    fin = build_fin_model(cfg)
+    modes = modal_basis(fin, basis, n_modes, fm_factor=cfg.fictitious_mass.factor,
+                        fm_reference=cfg.fictitious_mass.reference)
+    inputs = {"source": "plate", "basis": basis, "n_modes": int(n_modes),
+              **{name: getattr(cfg, name) for name in STRUCTURE_SECTIONS}}
+    return fin, modes, inputs
+
+
+@cache.memoised("aero", chain.AeroChain, ignore=("fin", "basis"), check=chain.computed_on)
+def aero_model(structure: dict, aero, rfa, fixed_fit_settings: dict, fin, basis
+               ) -> chain.AeroChain:
+    """chain.aero_chain(fin, basis, aero, rfa, fixed_fit_settings), memoised on disk.
+
+    structure: plain data naming what ``fin`` and ``basis`` were built from (hashed in their
+    place, :func:`structure_model`); aero, rfa: the config sections; fixed_fit_settings: the
+    fit settings that are not config (chain.FIXED_FIT_SETTINGS). Keyword ``cache_dir``: None =
+    $FLUTTER_SIM_CACHE or ~/.cache/flutter_sim, a path, or False (no cache).
+    ``aero_model.key(...)`` (same arguments) is the key of a call.
+    """
+    return chain.aero_chain(fin, basis, aero, rfa, fixed_fit_settings)
 
 
 def build_aeroelastic_model(cfg: FinConfig, basis: str = "fm", cache_dir=None,
@@ -39,32 +74,22 @@ def build_aeroelastic_model(cfg: FinConfig, basis: str = "fm", cache_dir=None,
     if basis not in BASIS_NAMES:
         raise ValueError(f"basis {basis!r} is not one of {', '.join(BASIS_NAMES)}")
     n = cfg.modes.count if n_modes is None else int(n_modes)
-    fin = build_fin_model(cfg)
-    modes = modal_basis(fin, basis, n, fm_factor=cfg.fictitious_mass.factor,
-                        fm_reference=cfg.fictitious_mass.reference)
-    table, sound, mach = None, None, 0.0
-    if cfg.aero.matched:
-        # matched Mach: the tables at aero.mach_table; the model starts at the lowest Mach number;
-        # each table's gust column is fitted on the common lags, its D_i interpolated in M
-        table = mach_tables(cfg, basis, n, cache_dir=cache_dir, fin=fin, basis=modes)
-        mach, sound = float(table.machs[0]), float(cfg.aero.speed_of_sound_m_s)
-        gaf, rfa = table.gafs[0], table.fits[0]
-        gust_rfa = table.gust_fit_at(mach)
-    else:
-        gaf, rfa, gust_rfa = aero_chain_with_gust(cfg, basis, n, cache_dir=cache_dir, fin=fin,
-                                                  basis=modes)
-        mach = float(cfg.aero.mach)
+    fin, modes, structure = structure_model(cfg, basis, n)
+    aero = aero_model(structure, cfg.aero, cfg.rfa, chain.FIXED_FIT_SETTINGS, fin=fin,
+                      basis=modes, cache_dir=cache_dir)
+    table = aero.mach_table
     sensors = sensor_rows(fin, modes, {name: (s.x_m, s.y_m) for name, s in cfg.sensors.items()})
     return AeroelasticModel(
         basis=modes,
-        rfa=rfa,
+        rfa=aero.rfa,
         sensors=sensors,
         modal_damping_ratio=cfg.damping.modal_damping_ratio,
-        gaf=gaf,
+        gaf=aero.gaf,
         fin=fin,
         digest=config_digest(cfg, {"basis": basis, "n_modes": n}),
-        gust_rfa=gust_rfa,
+        gust_rfa=aero.gust_rfa,
         mach_table=table,
-        speed_of_sound_m_s=sound,
-        mach=mach,
+        # matched Mach: the model starts at the lowest table Mach number
+        speed_of_sound_m_s=None if table is None else float(cfg.aero.speed_of_sound_m_s),
+        mach=float(cfg.aero.mach) if table is None else float(table.machs[0]),
     )
