@@ -89,18 +89,15 @@ class MachTable:
         if d is None:
             return None
         n = int(np.asarray(d["machs"]).size)
-        parts = {}
-        for part, kind in (("gafs", GeneralizedAerodynamicForces), ("fits", RogerFit),
-                           ("gust_fits", RogerGustFit)):
-            objs = [kind.from_arrays(_part(d, f"{part}.{i}.")) for i in range(n)]
-            parts[part] = tuple(objs)
-        if any(o is None for o in parts["gafs"] + parts["fits"]):
+        gafs = tuple(GeneralizedAerodynamicForces.from_arrays(_part(d, f"gafs.{i}."))
+                     for i in range(n))
+        fits = tuple(RogerFit.from_arrays(_part(d, f"fits.{i}.")) for i in range(n))
+        gust = None
+        if "gust_fits.0.coefficients" in d:
+            gust = tuple(RogerGustFit.from_arrays(_part(d, f"gust_fits.{i}.")) for i in range(n))
+        if any(o is None for o in gafs + fits + (gust or ())):
             return None
-        gust = parts["gust_fits"]
-        if any(o is None for o in gust) and any(f"gust_fits.{i}.lags" in d for i in range(n)):
-            return None
-        return cls(machs=d["machs"], gafs=parts["gafs"], fits=parts["fits"],
-                   gust_fits=None if any(o is None for o in gust) else gust)
+        return cls(machs=d["machs"], gafs=gafs, fits=fits, gust_fits=gust)
 
     @property
     def mach_range(self) -> tuple[float, float]:
