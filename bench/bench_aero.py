@@ -1,7 +1,8 @@
 """Aero chain speed: DLM at the config's ~20 reduced frequencies + Roger fit for the default fin,
-the chain through its disk memo cold and cached (config -> structure -> one npz read:
-system.structure_model + system.aero_model), and the whole model as the node builds it
-(system.build_aeroelastic_model) cold and warm, for a fixed and a matched Mach number. Prints
+the chain through its disk memo (system.aero_model) cold and on a hit (key, one npz read, the
+shape check), the cached start (config -> whole model with the aero part from the cache, as the
+node builds it: system.build_aeroelastic_model; it includes the structure's eigenproblem, which
+the cache does not hold), and the model cold and warm for a fixed and a matched Mach number. Prints
 one JSON object; times are also given as ratios to a reference numpy operation (a 400 x 400 LU
 solve) and to bench/_calibration.py's reference, timed in the same process, so they compare
 across machines. Targets: cold chain < 5 s, cached start < 0.5 s.
@@ -41,7 +42,7 @@ def main() -> int:
     reference = _best(lambda: np.linalg.solve(a, rhs), 20)
 
     cfg = config.load_fin_config()
-    fin, basis, _ = structure_model(cfg, "fm", cfg.modes.count)
+    fin, basis, structure = structure_model(cfg, "fm", cfg.modes.count)
     r = cfg.rfa
     t0 = time.perf_counter()
     gaf = generalized_aerodynamic_forces(fin, basis, cfg.aero)
@@ -51,15 +52,16 @@ def main() -> int:
     t_rfa = time.perf_counter() - t0
 
     def chain(tmp):
-        c = config.load_fin_config()
-        f, b, structure = structure_model(c, "fm", c.modes.count)
-        aero_model(structure, c.aero, c.rfa, FIXED_FIT_SETTINGS, fin=f, basis=b, cache_dir=tmp)
+        return aero_model(structure, cfg.aero, cfg.rfa, FIXED_FIT_SETTINGS, fin=fin, basis=basis,
+                          cache_dir=tmp)
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         chain(tmp)  # cold: builds and stores
         t_cold = time.perf_counter() - t0
-        t_warm = _best(lambda: chain(tmp), 5)
+        t_hit = _best(lambda: chain(tmp), 20)  # the boundary alone: key, one npz read, check
+        t_warm = _best(lambda: build_aeroelastic_model(config.load_fin_config(), "fm",
+                                                       cache_dir=tmp), 5)
 
     models = {}
     for name, over in (("fixed_mach", {}), ("matched_mach", {"aero.mach": "matched"})):
@@ -84,11 +86,13 @@ def main() -> int:
         "rfa_s": t_rfa,
         "dlm_plus_rfa_s": t_dlm + t_rfa,
         "cold_chain_s": t_cold,
+        "cache_hit_s": t_hit,
         "cached_start_s": t_warm,
         "reference_solve400_s": reference,
         "dlm_plus_rfa_over_reference": (t_dlm + t_rfa) / reference,
         "cached_start_over_reference": t_warm / reference,
         "cold_chain_over_calibration": t_cold / cal["reference_s"],
+        "cache_hit_over_calibration": t_hit / cal["reference_s"],
         "cached_start_over_calibration": t_warm / cal["reference_s"],
         **models,
         **{k[:-2] + "_over_calibration": v / cal["reference_s"] for k, v in models.items()},

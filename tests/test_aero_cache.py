@@ -146,6 +146,16 @@ def test_corrupt_or_foreign_files_are_rebuilt_not_trusted(tmp_path, io):
     assert not list(tmp_path.glob("*.tmp"))
 
 
+def test_an_unwritable_directory_costs_the_entry_not_the_model(tmp_path, caplog):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    cfg = config.load_fin_config()
+    with caplog.at_level("WARNING", logger="flutter_sim.aero.cache"):
+        model = system.build_aeroelastic_model(cfg, "fm", cache_dir=blocker / "aero")
+    assert "cannot store aero" in caplog.text
+    assert_bitwise_equal(model, system.build_aeroelastic_model(cfg, "fm", cache_dir=False))
+
+
 def test_a_stored_chain_is_used_only_on_its_mode_shapes(tmp_path, io):
     """A structure source whose key forgot an input gets a recomputation, not a stale chain."""
     cfg = config.load_fin_config()

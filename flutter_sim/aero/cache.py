@@ -3,7 +3,7 @@
 This module knows files, keys and calls, not what is in them: a memoised function's result type
 turns itself into named arrays and back (``to_arrays`` / ``from_arrays``, e.g.
 ``chain.AeroChain``), and the caller says which arguments the key hashes. So the arrows point one
-way: system -> chain -> gaf, rfa; system -> cache -> config; this module imports no aero module.
+way: system -> chain -> gaf, rfa; system -> cache (numpy only): this module imports no aero module.
 
 :func:`memoised` is the boundary (flutter_sim/system/ wraps ``chain.aero_chain`` in it once):
 
@@ -18,6 +18,8 @@ way: system -> chain -> gaf, rfa; system -> cache -> config; this module imports
 * writes go to a temporary file in the same directory and an atomic rename: processes that
   miss at once (nodes starting together, sweep workers) each compute and the last rename
   wins, with identical bytes; a reader never sees a partial file. No pickle is ever loaded.
+  A directory that cannot be written (read-only, full) costs the entry, not the result: the
+  call logs a warning and returns what it computed.
 
 (joblib.Memory was measured against this: its import adds 0.11-0.14 s to a start whose warm
 model takes ~0.1 s, it digests only the decorated function's own source and wipes the
@@ -32,12 +34,15 @@ import functools
 import hashlib
 import inspect
 import json
+import logging
 import os
 import tempfile
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["CODE_TAG", "SOURCE_MODULES", "code_version", "source_digest", "cache_directory",
            "input_key", "memoised", "save_arrays", "load_arrays"]
@@ -148,7 +153,11 @@ def memoised(kind: str, result, ignore=(), check=None):
             if hit is not None and (check is None or check(hit, **bound)):
                 return hit
             out = fn(*args, **kwargs)
-            save_arrays(kind, key, out.to_arrays(), cache_dir)
+            try:
+                save_arrays(kind, key, out.to_arrays(), cache_dir)
+            except OSError as exc:
+                _log.warning("aero cache: cannot store %s in %s (%s); computing it again at the "
+                             "next start", kind, cache_directory(cache_dir), exc)
             return out
 
         memoised_call.key = lambda *args, **kwargs: key_of(arguments(args, kwargs))
