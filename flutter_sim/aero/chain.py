@@ -51,12 +51,12 @@ class AeroChain:
     mach_table: MachTable | None = None
 
     def to_arrays(self) -> dict:
-        """Named arrays for the disk cache (aero/cache.py), each part under its field name."""
+        """Named arrays for the disk cache (aero/cache.py), each part under its field name;
+        with Mach tables only the tables (gaf, rfa, gust_rfa are their lowest)."""
         out = {"shapes_full": np.asarray(self.shapes_full)}
-        for part in ("gaf", "rfa", "gust_rfa", "mach_table"):
-            obj = getattr(self, part)
-            if obj is not None:
-                out.update({f"{part}.{n}": v for n, v in obj.to_arrays().items()})
+        parts = ("mach_table",) if self.mach_table is not None else ("gaf", "rfa", "gust_rfa")
+        for part in parts:
+            out.update({f"{part}.{n}": v for n, v in getattr(self, part).to_arrays().items()})
         return out
 
     @classmethod
@@ -64,14 +64,19 @@ class AeroChain:
         """The inverse of to_arrays, or None when a part is missing or not sound."""
         if d is None:
             return None
+        if "mach_table.machs" in d:
+            table = MachTable.from_arrays(_part(d, "mach_table."))
+            if table is None:
+                return None
+            return cls(gaf=table.gafs[0], rfa=table.fits[0],
+                       gust_rfa=table.gust_fit_at(float(table.machs[0])),
+                       shapes_full=d["shapes_full"], mach_table=table)
         gaf = GeneralizedAerodynamicForces.from_arrays(_part(d, "gaf."))
         fit = RogerFit.from_arrays(_part(d, "rfa."))
         gfit = RogerGustFit.from_arrays(_part(d, "gust_rfa."))
-        table = _part(d, "mach_table.")
-        table = None if table is None else MachTable.from_arrays(table)
-        if gaf is None or fit is None or gfit is None or (table is None and "mach_table.machs" in d):
+        if gaf is None or fit is None or gfit is None:
             return None
-        return cls(gaf=gaf, rfa=fit, gust_rfa=gfit, shapes_full=d["shapes_full"], mach_table=table)
+        return cls(gaf=gaf, rfa=fit, gust_rfa=gfit, shapes_full=d["shapes_full"])
 
 
 def _part(d: dict, prefix: str) -> dict | None:

@@ -75,12 +75,15 @@ class MachTable:
             object.__setattr__(self, "_gust_im", _interpolant(m, gq.imag, kind))
 
     def to_arrays(self) -> dict:
-        """Named arrays for the disk cache (aero/cache.py): ``machs`` and every table's arrays
-        under ``gafs.<i>.``, ``fits.<i>.``, ``gust_fits.<i>.``."""
+        """Named arrays for the disk cache (aero/cache.py): ``machs`` and each array of the
+        tables stacked over the Mach numbers (``gafs.<name>``, ``fits.<name>``,
+        ``gust_fits.<name>``: one array per name, not per table, so a read opens few)."""
         out = {"machs": np.asarray(self.machs)}
         for part in ("gafs", "fits", "gust_fits"):
-            for i, obj in enumerate(getattr(self, part) or ()):
-                out.update({f"{part}.{i}.{n}": v for n, v in obj.to_arrays().items()})
+            per_table = [obj.to_arrays() for obj in getattr(self, part) or ()]
+            if per_table:
+                out.update({f"{part}.{n}": np.stack([t[n] for t in per_table])
+                            for n in per_table[0]})
         return out
 
     @classmethod
@@ -89,13 +92,20 @@ class MachTable:
         if d is None:
             return None
         n = int(np.asarray(d["machs"]).size)
-        gafs = tuple(GeneralizedAerodynamicForces.from_arrays(_part(d, f"gafs.{i}."))
-                     for i in range(n))
-        fits = tuple(RogerFit.from_arrays(_part(d, f"fits.{i}.")) for i in range(n))
-        gust = None
-        if "gust_fits.0.coefficients" in d:
-            gust = tuple(RogerGustFit.from_arrays(_part(d, f"gust_fits.{i}.")) for i in range(n))
-        if any(o is None for o in gafs + fits + (gust or ())):
+
+        def tables(part, kind):
+            stacked = _part(d, f"{part}.")
+            if stacked is None:
+                return None
+            if any(v.shape[:1] != (n,) for v in stacked.values()):
+                return (None,)
+            return tuple(kind.from_arrays({k: v[i] for k, v in stacked.items()})
+                         for i in range(n))
+
+        gafs = tables("gafs", GeneralizedAerodynamicForces)
+        fits = tables("fits", RogerFit)
+        gust = tables("gust_fits", RogerGustFit)
+        if gafs is None or fits is None or any(o is None for o in gafs + fits + (gust or ())):
             return None
         return cls(machs=d["machs"], gafs=gafs, fits=fits, gust_fits=gust)
 
