@@ -22,7 +22,7 @@ way: system -> chain -> gaf, rfa; system -> cache (numpy only): this module impo
   call logs a warning and returns what it computed.
 
 (joblib.Memory was measured against this: its import adds 0.11-0.14 s to a start whose warm
-model takes ~0.1 s, it digests only the decorated function's own source and wipes the
+model takes 0.02-0.06 s, it digests only the decorated function's own source and wipes the
 function's whole cache when that differs (two installs sharing ~/.cache would wipe each
 other), and it stores pickles; docs/aero-cache.md.)
 """
