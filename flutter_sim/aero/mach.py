@@ -74,6 +74,41 @@ class MachTable:
             object.__setattr__(self, "_gust_re", _interpolant(m, gq.real, kind))
             object.__setattr__(self, "_gust_im", _interpolant(m, gq.imag, kind))
 
+    def to_arrays(self) -> dict:
+        """Named arrays for the disk cache (aero/cache.py): ``machs`` and each array of the
+        tables stacked over the Mach numbers (``gafs.<name>``, ``fits.<name>``,
+        ``gust_fits.<name>``: one array per name, not per table, so a read opens few)."""
+        out = {"machs": np.asarray(self.machs)}
+        for part in ("gafs", "fits", "gust_fits"):
+            per_table = [obj.to_arrays() for obj in getattr(self, part) or ()]
+            if per_table:
+                out.update({f"{part}.{n}": np.stack([t[n] for t in per_table])
+                            for n in per_table[0]})
+        return out
+
+    @classmethod
+    def from_arrays(cls, d: dict | None) -> "MachTable | None":
+        """The inverse of to_arrays, or None when a table is not sound."""
+        if d is None:
+            return None
+        n = int(np.asarray(d["machs"]).size)
+
+        def tables(part, kind):
+            stacked = _part(d, f"{part}.")
+            if stacked is None:
+                return None
+            if any(v.shape[:1] != (n,) for v in stacked.values()):
+                return (None,)
+            return tuple(kind.from_arrays({k: v[i] for k, v in stacked.items()})
+                         for i in range(n))
+
+        gafs = tables("gafs", GeneralizedAerodynamicForces)
+        fits = tables("fits", RogerFit)
+        gust = tables("gust_fits", RogerGustFit)
+        if gafs is None or fits is None or any(o is None for o in gafs + fits + (gust or ())):
+            return None
+        return cls(machs=d["machs"], gafs=gafs, fits=fits, gust_fits=gust)
+
     @property
     def mach_range(self) -> tuple[float, float]:
         return float(self.machs[0]), float(self.machs[-1])
@@ -133,6 +168,12 @@ class MachTable:
             gust=(None if self.gust_fits is None
                   else np.asarray(self._gust_re(m)) + 1j * np.asarray(self._gust_im(m))),
             gust_reference_x_m=g0.gust_reference_x_m)
+
+
+def _part(d: dict, prefix: str) -> dict | None:
+    """The arrays of ``d`` named ``prefix + name``, as ``name``; None when there are none."""
+    out = {n[len(prefix):]: v for n, v in d.items() if n.startswith(prefix)}
+    return out or None
 
 
 def _interpolant(m, values, kind):
