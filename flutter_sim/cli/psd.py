@@ -48,7 +48,7 @@ def analyse(settings, cols, band=(20.0, 400.0)) -> dict:
 
     from flutter_sim.analysis import gust_response as gr
     from flutter_sim.config import load_fin_config
-    from flutter_sim.dynamics.gusts import turbulence_generator, zoh_factor
+    from flutter_sim.dynamics.gusts import fractional_poles, turbulence_generator, zoh_factor
     from flutter_sim.system import build_aeroelastic_model
 
     if settings.get("turbulence", "none") == "none":
@@ -63,7 +63,11 @@ def analyse(settings, cols, band=(20.0, 400.0)) -> dict:
     lo, hi = band
     fd = np.geomspace(max(0.1, f[1]), 0.999 * rate / 2, 12000)
     om = 2 * np.pi * fd
-    gen = turbulence_generator(settings["turbulence"], settings["sigma_m_s"], settings["length_m"], u)
+    # the generator the simulator ran: the noise held over each sample (1 / rate)
+    gen = turbulence_generator(settings["turbulence"], settings["sigma_m_s"], settings["length_m"], u,
+                               sample_period_s=1.0 / rate,
+                               n_fractional=(fractional_poles(settings["length_m"], u, 1.0 / rate)
+                                             if settings["turbulence"] == "von_karman" else None))
     zeta = settings.get("damping")
     h = gr.gust_transfer(model, u, rho, om, *gr.rfa_evaluators(model), damping_ratio=zeta) @ \
         model.basis.pitch_row

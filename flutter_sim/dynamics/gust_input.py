@@ -39,20 +39,28 @@ GUST_1COS = "gust_1cos_m_s"
 @dataclass(frozen=True)
 class GustAugmentation:
     """gust_rfa: the model's RogerGustFit; turbulence: None or (model, sigma_m_s, length_m)
-    with model 'von_karman' | 'dryden'; gradient_m: H of the 1-cosine generator [m] (its
-    frequency w_c = pi U / H); band_limit_hz: the turbulence band limiter's corner."""
+    with model one of gusts.FILTER_MODELS; gradient_m: H of the 1-cosine generator [m] (its
+    frequency w_c = pi U / H); band_limit_hz: the band limiter's corner (Campbell's filter,
+    or continuous noise); sample_period_s: the hold of the noise [s] (the exact models
+    compensate it; None: continuous noise); n_fractional: the von Karman fractional factor's
+    pole count (None: from the airspeed; the simulator fixes it when turbulence starts, so
+    an airspeed ramp keeps the state count)."""
 
     gust_rfa: object
     turbulence: tuple | None = None
     gradient_m: float = 1.0
     band_limit_hz: float = gusts.DEFAULT_BAND_LIMIT_HZ
+    sample_period_s: float | None = None
+    n_fractional: int | None = None
 
     def generator(self, airspeed_m_s: float):
         """The turbulence GustGenerator at this airspeed, or None."""
         if self.turbulence is None:
             return None
         model, sigma, length = self.turbulence
-        return gusts.turbulence_generator(model, sigma, length, airspeed_m_s, self.band_limit_hz)
+        return gusts.turbulence_generator(model, sigma, length, airspeed_m_s, self.band_limit_hz,
+                                          sample_period_s=self.sample_period_s,
+                                          n_fractional=self.n_fractional)
 
     def augment(self, plant):
         ss = plant.base

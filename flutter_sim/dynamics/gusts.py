@@ -52,15 +52,26 @@ import numpy as np
 
 __all__ = ["TURBULENCE_MODELS", "GustGenerator", "OneMinusCosineGust", "von_karman_spectrum",
            "dryden_spectrum", "turbulence_generator", "one_minus_cosine_generator",
-           "noise_stream", "zoh_factor", "discretize", "gust_velocity_samples", "VON_KARMAN_CONSTANT"]
+           "noise_stream", "zoh_factor", "discretize", "gust_velocity_samples", "VON_KARMAN_CONSTANT",
+           "FILTER_MODELS", "BAND_TOP", "band_top_hz", "fractional_poles", "zoh_compensator_power"]
 
-TURBULENCE_MODELS = ("none", "von_karman", "dryden")
+TURBULENCE_MODELS = ("none", "von_karman", "dryden", "von_karman_campbell")
+FILTER_MODELS = TURBULENCE_MODELS[1:]
 VON_KARMAN_CONSTANT = 1.339
 #: Campbell (1986) third-order approximation: numerator, denominator in powers of tau s
 _CAMPBELL_NUM = (1.0, 2.7478, 0.3398)
 _CAMPBELL_DEN = (1.0, 2.9958, 1.9754, 0.1539)
 _DRYDEN_SPLIT = 0.05
 DEFAULT_BAND_LIMIT_HZ = 2_000.0
+#: the exact models follow their spectra up to BAND_TOP x the sample rate (held noise)
+BAND_TOP = 0.42
+#: the zero-order-hold compensator C(s dt) = (1 + (s dt / wz)^2) / ((1 + 2 z1 s dt / w1 +
+#: (s dt / w1)^2)(1 + 2 z2 s dt / w2 + (s dt / w2)^2)): (wz, w1, z1, w2, z2), fitted by
+#: bench/bench_turbulence.py --fit-compensator (|C|^2 sinc^2 = 1 within 0.16 % to 0.42 / dt,
+#: and the aliases of what it passes above the Nyquist frequency small)
+ZOH_COMPENSATOR = (4.0175, 4.2133, 0.56584, 3.3917, 0.13539)
+FRACTIONAL_POLES_PER_DECADE = 2.2
+MAX_FRACTIONAL_POLES = 12
 
 
 def _positive(name: str, value) -> float:
@@ -151,27 +162,190 @@ def _filter_states(num, den, tau: float):
     return a / tau, b / tau, nn  # x' = (a x + b u) / tau in real time
 
 
-def turbulence_generator(model: str, sigma_m_s: float, length_m: float, airspeed_m_s: float,
-                         band_limit_hz: float = DEFAULT_BAND_LIMIT_HZ) -> GustGenerator:
-    """The shaping filter of ``model`` ('von_karman' | 'dryden') behind the band limiter.
+def _series(first, second):
+    """The cascade u -> first -> second of two (a, b, c, d) blocks: (a, b, c, d)."""
+    a1, b1, c1, d1 = first
+    a2, b2, c2, d2 = second
+    n1, n2 = a1.shape[0], a2.shape[0]
+    a = np.zeros((n1 + n2, n1 + n2))
+    a[:n1, :n1] = a1
+    a[n1:, :n1] = np.outer(b2, c1)
+    a[n1:, n1:] = a2
+    b = np.concatenate([b1, b2 * d1])
+    c = np.concatenate([d2 * c1, c2])
+    return a, b, c, d1 * d2
 
-    States: [zeta, filter states...]: zeta' = w_b (eta - zeta), and the filter is driven by zeta.
+
+def _second_order(omega_n: float, zeta: float, zero_omega: float | None = None):
+    """(a, b, c, d) of 1 / (1 + 2 zeta s/w_n + (s/w_n)^2), times (1 + (s/w_z)^2) with a zero
+    pair at +-i w_z when zero_omega is given (then biproper)."""
+    wn = float(omega_n)
+    a = np.array([[0.0, wn], [-wn, -2.0 * zeta * wn]])   # x1 = y, x2 = y' / w_n
+    b = np.array([0.0, wn])
+    c = np.array([1.0, 0.0])
+    if zero_omega is None:
+        return a, b, c, 0.0
+    r = (wn / float(zero_omega)) ** 2                      # y + y''/w_z^2 = (1 - r) x1 - 2 zeta r x2 + r u
+    return a, b, np.array([1.0 - r, -2.0 * zeta * r]), r
+
+
+def zoh_compensator_power(omega, dt_s: float) -> np.ndarray:
+    """|C(i omega)|^2 of the zero-order-hold compensator (module docstring, ZOH_COMPENSATOR):
+    about 1 / sinc^2(omega dt / 2) up to 0.42 / dt [Hz], falling beyond."""
+    s = 1j * np.asarray(omega, dtype=float) * float(dt_s)
+    wz, w1, z1, w2, z2 = ZOH_COMPENSATOR
+    val = (1 + (s / wz) ** 2) / ((1 + 2 * z1 * s / w1 + (s / w1) ** 2)
+                                 * (1 + 2 * z2 * s / w2 + (s / w2) ** 2))
+    return np.abs(val) ** 2
+
+
+def _zoh_compensator(dt_s: float):
+    """(a, b, c, d) of the ZOH compensator C(s dt) (ZOH_COMPENSATOR) in real time: the
+    lightly damped pair first (strictly proper), then the pair with the zeros (biproper)."""
+    wz, w1, z1, w2, z2 = ZOH_COMPENSATOR
+    h = float(dt_s)
+    return _series(_second_order(w2 / h, z2), _second_order(w1 / h, z1, wz / h))
+
+
+def _fractional_fit(target, x_lo: float, x_hi: float, x_top: float, n_poles: int):
+    """A biproper minimum-phase G(x s) with |G(i x)|^2 ~ target(x) on 0 <= x <= x_top.
+
+    The power is fitted as c0 + sum_i c_i / (x^2 + p_i^2) on poles p_i log-spaced over
+    [x_lo, x_hi] by linear least squares of the relative error (a log grid); its zeros in
+    x^2 are the eigenvalues of diag(-p^2) - c 1^T / c0 (the zeros of a rational with these
+    poles and feedthrough c0), and the left-half-plane root of each gives G's zero:
+    G = sqrt(c0) prod (s - s_j) / prod (s + p_i), s in units of x. Returns (p, residues
+    rho_i, sqrt(c0)) of G = sqrt(c0) (1 + sum rho_i / (s + p_i)), and the fitted power."""
+    p = np.geomspace(x_lo, x_hi, n_poles) if n_poles > 1 else np.array([x_lo])
+    x = np.geomspace(1e-3 * min(1.0, x_lo), 30.0 * max(x_top, x_hi), 700)
+    # above the band the target continues as the bare fractional power (smooth), to 3 x_top,
+    # then stays flat with a small weight (G is biproper: it ends flat anyway)
+    ext = 3.0 * x_top
+    t_top = float(target(np.array([x_top]))[0])
+    xc = np.minimum(x, ext)
+    t = np.where(x <= x_top, target(np.minimum(x, x_top)),
+                 t_top * ((1 + xc ** 2) / (1 + x_top ** 2)) ** (1.0 / 6.0))
+    w = np.where(x <= x_top, 1.0, np.where(x <= ext, 0.3, 0.03))
+    m = np.hstack([np.ones((x.size, 1)), 1.0 / (x[:, None] ** 2 + p[None, :] ** 2)])
+    m = m / t[:, None] * w[:, None]
+    scale = np.linalg.norm(m, axis=0)
+    coef = np.linalg.lstsq(m / scale, w, rcond=None)[0] / scale
+    c0, c = float(coef[0]), coef[1:]
+    if not c0 > 0.0:
+        raise ArithmeticError(f"fractional fit: feedthrough {c0!r} not > 0")
+    lam = np.linalg.eigvals(np.diag(-p ** 2) - np.outer(c, np.ones(p.size)) / c0)
+    zeros = -np.sqrt(-lam.astype(complex))                 # Re <= 0: minimum phase
+    rho = np.array([np.prod(-pi - zeros) / np.prod(np.delete(p, i) - pi)
+                    for i, pi in enumerate(p)])
+    if np.abs(rho.imag).max() > 1e-8 * np.abs(rho).max():
+        raise ArithmeticError("fractional fit: complex residues")
+
+    def power(xx):
+        xx = np.asarray(xx, dtype=float)
+        return c0 + (c[None, :] / (xx[..., None] ** 2 + p ** 2)).sum(axis=-1)
+    return p, rho.real, np.sqrt(c0), power
+
+
+def fractional_poles(length_m: float, airspeed_m_s: float, sample_period_s: float | None,
+                     band_limit_hz: float = DEFAULT_BAND_LIMIT_HZ) -> int:
+    """How many poles the von Karman fractional factor (1 + (1.339 L w / U)^2)^(1/6) gets:
+    FRACTIONAL_POLES_PER_DECADE over the decades of its fit (:func:`_fractional_span`), plus
+    one, at least 2 and at most MAX_FRACTIONAL_POLES."""
+    x_lo, x_hi, _ = _fractional_span(_positive("length_m", length_m)
+                                     / _positive("airspeed_m_s", airspeed_m_s),
+                                     sample_period_s, band_limit_hz)
+    n = int(np.ceil(FRACTIONAL_POLES_PER_DECADE * np.log10(x_hi / x_lo))) + 1
+    return int(min(max(n, 2), MAX_FRACTIONAL_POLES))
+
+
+def band_top_hz(sample_period_s: float | None,
+                band_limit_hz: float = DEFAULT_BAND_LIMIT_HZ) -> float:
+    """The top of the band the exact models follow [Hz]: BAND_TOP x the sample rate for noise
+    held over sample_period_s; for continuous noise behind the limiter (sample_period_s
+    None) a tenth of band_limit_hz (where the limiter takes 1 % off the spectrum)."""
+    if sample_period_s is None:
+        return 0.1 * float(band_limit_hz)
+    return BAND_TOP / float(sample_period_s)
+
+
+def _fractional_span(tau: float, sample_period_s, band_limit_hz):
+    """(x_lo, x_hi, x_top) of the fractional fit in x = 1.339 tau w: poles from x = 2 (clear
+    of the core's poles at x ~ 1) to 2 x_top (x_top: the band's top), and below 6 / dt (so
+    that the exact integrator needs no extra sub-steps at 2 kHz: the FM basis' fastest pole
+    is 7.1 / dt there)."""
+    t = VON_KARMAN_CONSTANT * tau
+    x_top = t * 2 * np.pi * band_top_hz(sample_period_s, band_limit_hz)
+    x_hi = max(2.0 * x_top, 4.0)
+    if sample_period_s is not None:
+        x_hi = min(x_hi, 6.0 * t / float(sample_period_s))
+    x_lo = min(2.0, 0.5 * x_hi)
+    return x_lo, x_hi, x_top
+
+
+def turbulence_generator(model: str, sigma_m_s: float, length_m: float, airspeed_m_s: float,
+                         band_limit_hz: float = DEFAULT_BAND_LIMIT_HZ,
+                         sample_period_s: float | None = None,
+                         n_fractional: int | None = None) -> GustGenerator:
+    """The shaping filter of ``model`` (TURBULENCE_MODELS but 'none'); module docstring.
+
+    'von_karman', 'dryden': the exact spectra up to :func:`band_top_hz` for noise held over
+    sample_period_s [s] (the simulator's case: the hold compensated), or, with
+    sample_period_s None, for continuous white noise behind the band limiter at
+    band_limit_hz. States, driven in this order: [compensator (4) or limiter (1), core (2),
+    fractional factor (von Karman: n_fractional)]. n_fractional: the fractional factor's pole
+    count (None: :func:`fractional_poles`; a caller that rebuilds the filter at other
+    airspeeds keeps the state count by passing the first one).
+    'von_karman_campbell': Campbell's third-order filter behind the limiter at band_limit_hz
+    (the package's 'von_karman' before issue 15, bit for bit; no hold compensation), states
+    [limiter, filter (3)].
     """
-    if model not in ("von_karman", "dryden"):
-        raise ValueError(f"turbulence model {model!r} is not one of von_karman, dryden")
+    if model not in FILTER_MODELS:
+        raise ValueError(f"turbulence model {model!r} is not one of {', '.join(FILTER_MODELS)}")
     sigma = float(sigma_m_s)
     if not np.isfinite(sigma) or sigma < 0.0:
         raise ValueError(f"sigma_m_s = {sigma_m_s!r} must be finite and >= 0")
     L = _positive("length_m", length_m)
     u = _positive("airspeed_m_s", airspeed_m_s)
-    wb = 2 * np.pi * _positive("band_limit_hz", band_limit_hz)
+    fb = _positive("band_limit_hz", band_limit_hz)
+    wb = 2 * np.pi * fb
+    h = None if sample_period_s is None else _positive("sample_period_s", sample_period_s)
     tau = L / u
+    gain = sigma * np.sqrt(L / u)
+    if model == "von_karman_campbell":
+        return _campbell_generator(sigma, L, u, wb)
+    limiter = (np.array([[-wb]]), np.array([wb]), np.array([1.0]), 0.0)
+    e = _DRYDEN_SPLIT
+    t = VON_KARMAN_CONSTANT * tau if model == "von_karman" else tau
+    zero = np.sqrt(8.0 / 3.0) if model == "von_karman" else np.sqrt(3.0)
+    # the core: (1 + z t s) / ((1 + (1 - e) t s)(1 + (1 + e) t s)), the double pole split
+    af, bf, cf = _filter_states((1.0, zero), (1.0, 2.0, 1.0 - e * e), t)
+    chain = _series(limiter if h is None else _zoh_compensator(h), (af, bf, cf, 0.0))
     if model == "von_karman":
-        num, den = _CAMPBELL_NUM, _CAMPBELL_DEN
-    else:
-        e = _DRYDEN_SPLIT
-        num, den = (1.0, np.sqrt(3.0)), (1.0, 2.0, 1.0 - e * e)  # (1+(1-e)ts)(1+(1+e)ts)
-    af, bf, cf = _filter_states(num, den, tau)
+        chain = _series(chain, _fractional_block(L, u, h, fb, n_fractional))
+    a, bvec, c, d = chain
+    c = gain * c
+    # w = c x (d = 0: no eta in w); w' = c a x + (c b) eta; w'' = c a^2 x + (c a b) eta. The
+    # chain has relative degree 2 behind the limiter, 3 behind the compensator: c b = 0 and,
+    # with the compensator, c a b = 0 (up to the round-off of the products)
+    rows = np.vstack([c, c @ a, c @ a @ a])
+    feed = np.array([0.0, 0.0, float(c @ a @ bvec)])
+    size = np.abs(c) @ np.abs(a) @ np.abs(a) @ np.abs(bvec)
+    if d != 0.0 or abs(float(c @ bvec)) > 1e-12 * float(np.abs(c) @ np.abs(a) @ np.abs(bvec)):
+        raise AssertionError("turbulence_generator: eta feeds w_g or w_g' directly")
+    if h is not None:
+        if abs(feed[2]) > 1e-9 * size:
+            raise AssertionError("turbulence_generator: eta feeds w_g'' behind the compensator")
+        feed[2] = 0.0
+    return GustGenerator(a=a, noise_input=bvec, rows=rows, name=model, airspeed_m_s=u,
+                         noise_feedthrough=feed)
+
+
+def _campbell_generator(sigma, L, u, wb) -> GustGenerator:
+    """Campbell's filter behind the limiter: the construction (and the numbers) of the
+    package's 'von_karman' before issue 15. States [zeta, filter states]: zeta' = w_b (eta -
+    zeta), the filter driven by zeta."""
+    tau = L / u
+    af, bf, cf = _filter_states(_CAMPBELL_NUM, _CAMPBELL_DEN, tau)
     gain = sigma * np.sqrt(L / u)
     nf = af.shape[0]
     n = 1 + nf
@@ -181,16 +355,38 @@ def turbulence_generator(model: str, sigma_m_s: float, length_m: float, airspeed
     a[1:, 0] = bf
     noise = np.zeros(n)
     noise[0] = wb
-    # w = gain cf x_f (a strictly proper filter): no eta in w, none in w' = c a x (c noise = 0);
-    # w'' = c a^2 x + (c a noise) eta
     c = np.zeros(n)
     c[1:] = gain * cf
     rows = np.vstack([c, c @ a, c @ a @ a])
-    if c @ noise != 0.0:
-        raise AssertionError("turbulence_generator: eta feeds w_g directly")
     feed = np.array([0.0, 0.0, float(c @ a @ noise)])
-    return GustGenerator(a=a, noise_input=noise, rows=rows, name=model, airspeed_m_s=u,
-                         noise_feedthrough=feed)
+    return GustGenerator(a=a, noise_input=noise, rows=rows, name="von_karman_campbell",
+                         airspeed_m_s=u, noise_feedthrough=feed)
+
+
+def _fractional_block(L, u, h, band_limit_hz, n_fractional):
+    """(a, b, c, d) of the von Karman fractional factor G: fitted (:func:`_fractional_fit`) so
+    that the chain before it (compensator or limiter, core) times G makes the exact von
+    Karman spectrum, the hold's sinc^2 included. G = g0 (1 + sum rho_i / (t s + p_i)) in
+    parallel form: x_i' = -(p_i / t) x_i + y_core, G y = g0 y_core + sum (g0 rho_i / t) x_i."""
+    tau = L / u
+    t = VON_KARMAN_CONSTANT * tau
+    x_lo, x_hi, x_top = _fractional_span(tau, h, band_limit_hz)
+    n = fractional_poles(L, u, h, band_limit_hz) if n_fractional is None else int(n_fractional)
+    if n < 1:
+        raise ValueError(f"n_fractional = {n_fractional!r} must be >= 1")
+    e = _DRYDEN_SPLIT
+    fb = 2 * np.pi * float(band_limit_hz)
+
+    def target(x):
+        # what the chain before G makes, in closed form: core (split poles) x compensator or
+        # limiter (x the hold's sinc^2), per unit sigma^2 L / U
+        om = np.asarray(x, dtype=float) / t
+        core = (1 + 8.0 / 3.0 * x ** 2) / ((1 + ((1 - e) * x) ** 2) * (1 + ((1 + e) * x) ** 2))
+        front = (1.0 / (1 + (om / fb) ** 2) if h is None
+                 else zoh_compensator_power(om, h) * zoh_factor(om, h))
+        return np.pi * von_karman_spectrum(om, 1.0, L, u) * u / L / (core * front)
+    p, rho, g0, _ = _fractional_fit(target, x_lo, x_hi, x_top, n)
+    return np.diag(-p / t), np.ones(p.size), g0 * rho / t, g0
 
 
 @dataclass(frozen=True)
@@ -269,9 +465,23 @@ def discretize(gen: GustGenerator, dt_s: float) -> tuple[np.ndarray, np.ndarray]
 def gust_velocity_samples(gen: GustGenerator, eta: np.ndarray, dt_s: float) -> np.ndarray:
     """w_g at t_k = k dt (k = 0 .. n-1) from rest, for ZOH noise eta (n,): the generator alone
     (a check of the model and its spectrum; the simulator carries the same states in the full
-    aeroelastic system)."""
+    aeroelastic system).
+
+    In the eigenvector coordinates of the exact step (x_{k+1} = phi x_k + gamma eta_k, phi =
+    V diag(lam) V^-1): one first-order recursion per eigenvalue (scipy.signal.lfilter), w_k =
+    Re(rows[0] V q_k). (A transfer-function form of a filter whose poles span decades loses
+    its accuracy in the polynomial coefficients.)"""
     import scipy.signal
 
     phi, gamma = discretize(gen, dt_s)
-    num, den = scipy.signal.ss2tf(phi, gamma[:, None], gen.rows[:1], np.zeros((1, 1)))
-    return scipy.signal.lfilter(num[0], den, np.asarray(eta, dtype=float))
+    lam, v = np.linalg.eig(phi)
+    b = np.linalg.solve(v, gamma.astype(complex))
+    cv = gen.rows[0] @ v
+    e = np.asarray(eta, dtype=float)
+    w = np.zeros(e.size)
+    for lk, bk, ck in zip(lam, b, cv):
+        if lk.imag < 0.0:           # its conjugate's term carries it (twice the real part)
+            continue
+        q = scipy.signal.lfilter([0.0, 1.0], [1.0, -lk], bk * e)
+        w += (ck * q).real * (2.0 if lk.imag > 0.0 else 1.0)
+    return w

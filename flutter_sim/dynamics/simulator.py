@@ -276,24 +276,36 @@ class Simulator:
 
     def set_turbulence(self, model: str, sigma_m_s: float = 1.0, length_m: float = 50.0,
                        seed: int = 0) -> None:
-        """Continuous vertical turbulence from now on: model 'von_karman' | 'dryden' | 'none',
-        intensity sigma_w [m/s], scale length L_w [m], the noise seed (the same seed gives the
-        same run). A new call restarts the noise stream from its seed."""
+        """Continuous vertical turbulence from now on: model one of TURBULENCE_MODELS ('none'
+        switches it off), intensity sigma_w [m/s], scale length L_w [m], the noise seed (the
+        same seed gives the same run). A new call restarts the noise stream from its seed.
+        'von_karman' and 'dryden' follow their spectra up to 0.42 x the sample rate (the hold
+        of the noise compensated; dynamics/gusts.py); 'von_karman_campbell' is Campbell's
+        filter (the package's von Karman before issue 15)."""
         if model not in TURBULENCE_MODELS:
             raise ValueError(f"turbulence model {model!r} is not one of {', '.join(TURBULENCE_MODELS)}")
-        h_grad = self._gust.gradient_m if self._gust is not None else 1.0
         if model == "none":
             if self._gust is not None:
-                self._set_gust(GustAugmentation(self.model.gust_rfa, None, h_grad))
+                self._set_gust(dataclasses.replace(self._gust, turbulence=None,
+                                                   n_fractional=None))
             self._noise = None
             return
-        from flutter_sim.dynamics.gusts import turbulence_generator
+        from flutter_sim.dynamics.gusts import fractional_poles, turbulence_generator
 
-        turbulence_generator(model, sigma_m_s, length_m, max(self._condition.airspeed_m_s, 1.0))
+        u = max(self._condition.airspeed_m_s, 1.0)
+        h = self.sample_period_s
+        # the noise is held over each sample: the filter compensates that hold; the fractional
+        # factor's pole count is fixed here so that an airspeed ramp keeps the states
+        n_frac = (fractional_poles(length_m, u, h) if model == "von_karman" else None)
+        turbulence_generator(model, sigma_m_s, length_m, u, sample_period_s=h,
+                             n_fractional=n_frac)
         self._noise = noise_stream(seed)
         self._noise_seed = seed
-        self._set_gust(GustAugmentation(self.model.gust_rfa,
-                                        (model, float(sigma_m_s), float(length_m)), h_grad))
+        base = (self._gust if self._gust is not None
+                else GustAugmentation(self.model.gust_rfa, None, 1.0))
+        self._set_gust(dataclasses.replace(base, turbulence=(model, float(sigma_m_s),
+                                                             float(length_m)),
+                                           sample_period_s=h, n_fractional=n_frac))
 
     @property
     def turbulence(self):
@@ -313,9 +325,10 @@ class Simulator:
             if old.start_s + old.duration_s(u) > t0 and t0 + g.duration_s(u) > old.start_s:
                 raise ValueError(f"a 1-cosine gust is still pending or running until "
                                  f"{old.start_s + old.duration_s(u):.6f} s")
-        turb = None if self._gust is None else self._gust.turbulence
-        if self._gust is None or self._gust.gradient_m != g.gradient_m:
-            self._set_gust(GustAugmentation(self.model.gust_rfa, turb, g.gradient_m))
+        if self._gust is None:
+            self._set_gust(GustAugmentation(self.model.gust_rfa, None, g.gradient_m))
+        elif self._gust.gradient_m != g.gradient_m:
+            self._set_gust(dataclasses.replace(self._gust, gradient_m=g.gradient_m))
         self._gusts.append(g)
         return g
 
