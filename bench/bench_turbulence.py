@@ -191,10 +191,10 @@ def figure(path, sigma, length, airspeed, rate, seeds, duration) -> None:
             for seed in range(seeds):
                 eta = gusts.noise_stream(seed).standard_normal(n) / np.sqrt(h)
                 w = gusts.gust_velocity_samples(gen, eta, h)[int(rate * 5):]
-                fw, pw = scipy.signal.welch(w, fs=rate, nperseg=2 ** 15)
+                fw, pw = scipy.signal.welch(w, fs=rate, nperseg=2 ** 16)
                 acc = pw if acc is None else acc + pw
             pw = acc / seeds
-            edges = np.geomspace(0.1, rate / 2, 40)
+            edges = np.geomspace(0.1, rate / 2, 30)
             fc, rc = [], []
             for lo, hi in zip(edges[:-1], edges[1:]):
                 sel = (fw >= lo) & (fw < hi)
@@ -300,7 +300,7 @@ def main(argv=None) -> int:
         print_table(out)
     if args.figure:
         figure(args.figure, args.sigma, args.length, args.airspeed, args.rate,
-               min(args.seeds, 4) or 1, min(args.duration, 300.0))
+               max(args.seeds, 1), args.duration)
     return 0
 
 

@@ -165,3 +165,32 @@ def test_freeplay_corners_exact_and_seeded_runs_repeat_under_turbulence(model):
     assert max(abs(abs(c.alpha_rad) - s) for c in run.crossings) < 1e-12 * max(1.0, s / 1e-4)
     np.testing.assert_allclose(run.states[:-1, :plant.n_states] @ plant.pitch_output,
                                runs[2].pitch_rad[1:], rtol=0, atol=1e-14 * s)
+
+
+def test_the_fin_sees_the_exact_spectrum_and_a_ramp_keeps_the_filter(model):
+    """Issue 15: the gust velocity in the simulator's state space is the shaping filter's, so
+    the fin is driven by the exact spectrum: the simulated w_g equals the filter alone on the
+    same held noise (to round-off), and that filter's spectrum (hold included) is von Karman's
+    (MIL-F-8785C, written here) within 1 % over the flutter band 100 - 135 Hz (the Campbell
+    filter gave 0.44 there). An airspeed ramp rebuilds the filter at each speed step with
+    the same states (its fractional factor's pole count is fixed when turbulence starts)."""
+    from flutter_sim.dynamics import gusts
+
+    u, sigma, length = 120.0, 1.0, 50.0
+    sim = Simulator(model, FlightCondition(u, RHO), None, RATE, 0.0)
+    sim.set_turbulence("von_karman", sigma, length, 5)
+    blk = sim.advance(4000)
+    gen = sim._gust.generator(u)
+    eta = noise_stream(5).standard_normal(4000) / np.sqrt(1 / RATE)
+    alone = gusts.gust_velocity_samples(gen, eta, 1 / RATE)
+    np.testing.assert_allclose(blk.gust_m_s, alone, rtol=0, atol=1e-9 * np.abs(alone).max())
+    om = 2 * np.pi * np.linspace(100.0, 135.0, 50)
+    x = (1.339 * length * om / u) ** 2
+    phi = sigma ** 2 * length / (np.pi * u) * (1 + 8 / 3 * x) / (1 + x) ** (11 / 6)
+    ratio = gen.spectrum(om) * zoh_factor(om, 1 / RATE) / phi
+    assert np.abs(ratio - 1).max() < 0.01, ratio
+    n_states = sim.plant.n_states
+    sim.set_airspeed_target(u + 0.4, 400.0)          # 0.2 m/s per sample: two speed steps
+    ramp = sim.advance(4)
+    assert ramp.airspeed_m_s[-1] > u and sim.plant.n_states == n_states
+    assert np.all(np.isfinite(ramp.gust_m_s))

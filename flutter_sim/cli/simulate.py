@@ -13,7 +13,7 @@ excitation ``--excitation sine|chirp|logchirp|multisine|doublet|impulse`` with
 --actuator-damping --actuator-rate-limit-deg-s --actuator-position-limit-deg`` (an actuator is
 used whenever a command or an excitation is given).
 
-Gusts: ``--turbulence none|von_karman|dryden --sigma SIGMA --length L --seed N`` (vertical
+Gusts: ``--turbulence none|von_karman|dryden|von_karman_campbell --sigma SIGMA --length L --seed N`` (vertical
 turbulence, sigma_w [m/s], scale length L_w [m], seeded) and ``--gust-1cos H,AMP,T0`` (a
 1-cosine gust: gradient distance H [m], peak AMP [m/s], start T0 [s]). With --out the run's
 settings go to a JSON file beside the CSV (same name, .json), which ``flutter-sim psd`` reads."""

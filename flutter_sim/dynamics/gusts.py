@@ -13,31 +13,55 @@ relative degree >= 2, so w_g and w_g' are states only; w_g'' may take the held n
 (noise_feedthrough[2]), which the held-input form of the plant carries exactly.
 
 Spectra are one-sided in circular frequency omega [rad/s] with integral_0^inf Phi dw = sigma^2.
+docs/turbulence.md has the measured accuracy and the command that regenerates it.
 eta is white noise of unit intensity (E eta(t) eta(t + tau) = delta(tau)); a filter H(s) then
 makes a process of one-sided spectrum |H(i omega)|^2 / pi. In a simulation eta is held over
 each sample dt (zero-order hold) at the values n_k / sqrt(dt), n_k ~ N(0, 1) from a seeded
 numpy PCG64 stream; its time-averaged spectrum is then sinc^2(omega dt / 2) times the white one
 (:func:`zoh_factor`), which a prediction must carry near the Nyquist frequency.
 
-Models (U airspeed [m/s], sigma_w [m/s], L_w [m], tau = L_w / U):
-- Dryden vertical (MIL-F-8785C): Phi = sigma^2 L/(pi U) (1 + 3 (tau w)^2) / (1 + (tau w)^2)^2,
-  H(s) = sigma sqrt(L/U) (1 + sqrt(3) tau s) / (1 + tau s)^2. The double pole is split by
-  +-5 % (the exact integrator works in eigenvector coordinates, which a Jordan block lacks;
-  the hang first seen at +-1 % in one freeplay case was a corner chatter at round-off, now
-  guarded in dynamics/exact/kernels.py); the spectrum moves by < 0.6 % (tests/test_gusts.py).
-- von Karman vertical: Phi = sigma^2 L/(pi U) (1 + 8/3 (1.339 tau w)^2) / (1 + (1.339 tau w)^2)^(11/6),
-  by the third-order rational approximation of C. W. Campbell, "Monte Carlo turbulence
-  simulation using rational approximations to von Karman spectra", AIAA J. 24(1), 62-66 (1986):
+Models (U airspeed [m/s], sigma_w [m/s], L_w [m], tau = L_w / U; spectra of MIL-F-8785C):
+- Dryden vertical: Phi = sigma^2 L/(pi U) (1 + 3 (tau w)^2) / (1 + (tau w)^2)^2.
+- von Karman vertical: Phi = sigma^2 L/(pi U) (1 + 8/3 (1.339 tau w)^2) / (1 + (1.339 tau w)^2)^(11/6).
+
+'von_karman' and 'dryden' (issue 15) follow these to BAND_TOP = 0.42 x the sample rate for
+noise held over each sample (the simulator's case), as the cascade H = sigma sqrt(L/U) C K G:
+- C(s dt), the hold compensator: |C|^2 = 1 / sinc^2(w dt / 2) within 0.16 % up to 0.42 / dt,
+  a zero pair at 0.64 / dt and two pole pairs near the Nyquist frequency (ZOH_COMPENSATOR,
+  fitted once by bench/bench_turbulence.py --fit-compensator in the normalised frequency
+  w dt); it cuts above the Nyquist frequency, so the samples alias little back (their exact
+  band powers stay within 1 %), and its poles stay below 4.3 / dt (at 2 kHz the FM basis'
+  fastest pole, 7.1 / dt, still sets the exact integrator's sub-steps);
+- K(t s) = (1 + z t s) / ((1 + (1 - e) t s)(1 + (1 + e) t s)), the exact rational part of the
+  spectrum: Dryden t = tau, z = sqrt(3) (K is the whole of Dryden); von Karman t = 1.339 tau,
+  z = sqrt(8/3). The double pole is split by e = +-5 % (the exact integrator works in
+  eigenvector coordinates, which a Jordan block lacks; the hang first seen at +-1 % in one
+  freeplay case was a corner chatter at round-off, now guarded in dynamics/exact/kernels.py);
+  that moves the spectrum by < 0.6 %;
+- G(t s), von Karman only: the fractional factor (1 + (1.339 tau w)^2)^(1/6) that is left, as a
+  biproper minimum-phase filter on 2 to 12 real poles (about 2.2 per decade from x = 2 to
+  twice the band's top, x = 1.339 tau w). Its power is fitted at each build by linear least
+  squares with fixed poles (relative error; it also absorbs the split poles and C's residual),
+  then factored: the zeros are eigenvalues of a diagonal-plus-rank-one matrix. Within 0.75 %
+  of von Karman from 0 to 0.4 x the sample rate. A build takes a few ms.
+Relative degree 3: w_g, w_g', w_g'' are all states (noise_feedthrough zero). States, in order:
+[C (4), K (2), G (von Karman)]. Why this and not a spectral (FFT) method for held noise: the
+filter is a linear system in the plant's states, so the exact integrator stays exact at the
+freeplay corners, blocks of any length give the same numbers, and the node streams it.
+With sample_period_s None (continuous white noise, no hold) C is replaced by the band limiter
+1 / (1 + s / w_b) and the models follow their spectra up to 0.1 w_b / (2 pi).
+
+'von_karman_campbell' is the package's von Karman before issue 15, unchanged: the third-order
+rational approximation of C. W. Campbell, "Monte Carlo turbulence simulation using rational
+approximations to von Karman spectra", AIAA J. 24(1), 62-66 (1986),
   H(s) = sigma sqrt(L/U) (1 + 2.7478 tau s + 0.3398 (tau s)^2)
-                         / (1 + 2.9958 tau s + 1.9754 (tau s)^2 + 0.1539 (tau s)^3).
-  It follows von Karman within 5 % for tau w <= 10 and then rolls off as w^-2 (von Karman:
-  w^-5/3): at tau w = 1000 it has 0.30 of von Karman's density. Tests and predictions compare
-  against the rational spectrum actually simulated (:meth:`GustGenerator.spectrum`).
-- Both are driven through a band limiter 1 / (1 + s / w_b), w_b = 2 pi f_b (default f_b =
-  2 kHz: 4 % of the spectrum at 400 Hz, carried by :meth:`GustGenerator.spectrum` and so by
-  every prediction), which gives w_g'' without derivatives of the noise. A faster limiter
-  costs the exact integrator substeps (its corner monitor steps with the fastest pole); 2 kHz
-  sits below the FM basis' sixth mode, so it costs none.
+                         / (1 + 2.9958 tau s + 1.9754 (tau s)^2 + 0.1539 (tau s)^3),
+behind the band limiter 1 / (1 + s / w_b), w_b = 2 pi f_b (default f_b = 2 kHz). It follows
+von Karman within 5 % for tau w <= 10 and then rolls off as w^-2 (von Karman: w^-5/3): at
+120 m/s, L 50 m it has 0.81, 0.51, 0.27 of the band power in 9-40, 40-179, 179-800 Hz and
+0.44 at the fin's flutter frequency; sigma 0.981 of the request. For comparisons with old
+runs (same seed, same numbers).
+
 - 1-cosine (discrete) gust of gradient distance H [m] and amplitude w0 [m/s] starting at t0:
   w_g = (w0/2) (1 - cos(pi U (t - t0) / H)) for 0 <= t - t0 <= 2H/U, else 0; generated by a
   constant state and an oscillator at w_c = pi U / H, switched on and off at the two times.

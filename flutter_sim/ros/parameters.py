@@ -140,8 +140,9 @@ PARAMETERS: dict[str, ParameterSpec] = {p.name: p for p in [
                   "multisine: number of tones, evenly spaced from f0 to f1 (Schroeder phases)",
                   "1", 1, 64, apply="excite"),
     ParameterSpec("turbulence_model", str, "none",
-                  "continuous vertical turbulence: a shaping filter of the von Karman (Campbell's "
-                  "rational approximation) or Dryden spectrum driven by seeded white noise",
+                  "continuous vertical turbulence: a shaping filter driven by seeded white noise, "
+                  "von_karman and dryden exact to 0.42 x sample_rate_hz (docs/turbulence.md), "
+                  "von_karman_campbell Campbell's rational approximation (before issue 15)",
                   "", apply="gust", choices=TURBULENCE_MODELS),
     ParameterSpec("turbulence_sigma_m_s", float, 1.0, "turbulence intensity sigma_w", "m/s",
                   0.0, 30.0, apply="gust"),
