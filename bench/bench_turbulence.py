@@ -11,9 +11,9 @@ U = 120 m/s, L_w = 50 m, sigma_w = 1 m/s, 2 kHz):
 * ``welch``: the same bands from scipy.signal.welch of seeded records (default 20 seeds of
   300 s), mean / min / max over the seeds, and sigma = std of the samples (mean, min, max);
 * ``build_ms``: the time to build the filter (the simulator rebuilds it at each airspeed
-  step of a ramp), and ``steps_per_s_ratio``: the simulator's samples per second with this
-  filter on the fin (FM basis, 120 m/s, linear hinge, 20 000 samples) over the calibration
-  workload (bench/_calibration.py), so machines compare.
+  step of a ramp), and the simulator's samples per second with this filter on the fin (FM
+  basis, linear hinge; best of 5 rounds of 10 000 samples, the models in turn) with that
+  times the calibration workload's reference_s (bench/_calibration.py), so machines compare.
 
 Phi_w is written out here from MIL-F-8785C (1980), Sec. 3.7.2 (one-sided in omega [rad/s],
 integral sigma^2), independently of flutter_sim.dynamics.gusts.
@@ -116,23 +116,29 @@ def welch_table(model, sigma, length, airspeed, rate, edges, seeds, duration) ->
             "sigma_max": round(float(np.max(sig)), 4)}
 
 
-def sim_speed(model, length, airspeed, rate) -> float:
-    """Samples per wall second of the Simulator with this turbulence on the fin."""
+def sim_speeds(models, length, airspeed, rate, rounds: int = 5) -> dict:
+    """Samples per wall second of the Simulator with each model's turbulence on the fin (FM
+    basis, linear hinge), best of ``rounds`` rounds of 10 000 samples taken in turn, so that a
+    busy spell of the shared machine hits every model alike."""
     from flutter_sim import config
     from flutter_sim.dynamics.nonlinearity import Linear
     from flutter_sim.dynamics.simulator import FlightCondition, Simulator
     from flutter_sim.system import build_aeroelastic_model
 
     m = build_aeroelastic_model(config.load_fin_config(), "fm")
-    sim = Simulator(m, FlightCondition(airspeed), Linear(m.basis.k_alpha), rate, 0.0)
-    sim.set_turbulence(model, 1.0, length, 0)
-    sim.advance(200)
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        sim.advance(20_000)
-        best = min(best, time.perf_counter() - t0)
-    return 20_000 / best
+    sims = {}
+    for model in models:
+        sim = Simulator(m, FlightCondition(airspeed), Linear(m.basis.k_alpha), rate, 0.0)
+        sim.set_turbulence(model, 1.0, length, 0)
+        sim.advance(200)
+        sims[model] = sim
+    best = dict.fromkeys(models, np.inf)
+    for _ in range(rounds):
+        for model, sim in sims.items():
+            t0 = time.perf_counter()
+            sim.advance(10_000)
+            best[model] = min(best[model], time.perf_counter() - t0)
+    return {model: 10_000 / t for model, t in best.items()}
 
 
 def fit_compensator(top: float = gusts.BAND_TOP) -> dict:
@@ -279,6 +285,7 @@ def main(argv=None) -> int:
     if not args.no_sim:
         from _calibration import calibration
         out["calibration"] = calibration()
+    speeds = {} if args.no_sim else sim_speeds(MODELS, args.length, args.airspeed, args.rate)
     for model in MODELS:
         t0 = time.perf_counter()
         for _ in range(10):
@@ -290,7 +297,7 @@ def main(argv=None) -> int:
             row["welch"] = welch_table(model, args.sigma, args.length, args.airspeed, args.rate,
                                        edges, args.seeds, args.duration)
         if not args.no_sim:
-            sps = sim_speed(model, args.length, args.airspeed, args.rate)
+            sps = speeds[model]
             row["sim_samples_per_s"] = round(sps)
             row["sim_samples_per_s_x_reference_s"] = round(sps * out["calibration"]["reference_s"])
         out["models"][model] = row

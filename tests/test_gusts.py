@@ -221,3 +221,20 @@ def test_bad_gust_arguments_are_named():
         gusts.OneMinusCosineGust(0.0, 1.0, 0.0)
     with pytest.raises(ValueError, match="seed"):
         gusts.noise_stream(-1)
+
+
+def test_filter_is_bit_identical_in_another_process_with_other_blas_threads():
+    """Same seed -> bit-identical runs across processes (the node against an offline
+    Simulator): the fitted von Karman filter does not depend on the BLAS thread pool."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np; from flutter_sim.dynamics import gusts; "
+            "g = gusts.turbulence_generator('von_karman', 1.0, 50.0, 120.0, sample_period_s=5e-4); "
+            "sys.stdout.write((g.a.tobytes() + g.rows.tobytes() + g.noise_input.tobytes()).hex())")
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="2", OMP_NUM_THREADS="2", MKL_NUM_THREADS="2")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, timeout=120).stdout
+    g = gusts.turbulence_generator("von_karman", 1.0, 50.0, 120.0, sample_period_s=5e-4)
+    assert out == (g.a.tobytes() + g.rows.tobytes() + g.noise_input.tobytes()).hex()

@@ -409,7 +409,12 @@ def _fractional_block(L, u, h, band_limit_hz, n_fractional):
         front = (1.0 / (1 + (om / fb) ** 2) if h is None
                  else zoh_compensator_power(om, h) * zoh_factor(om, h))
         return np.pi * von_karman_spectrum(om, 1.0, L, u) * u / L / (core * front)
-    p, rho, g0, _ = _fractional_fit(target, x_lo, x_hi, x_top, n)
+    from threadpoolctl import threadpool_limits
+
+    # one BLAS thread: the fit rounds the same in every process (the node and an offline
+    # Simulator build bit-identical filters whatever their thread pools)
+    with threadpool_limits(limits=1, user_api="blas"):
+        p, rho, g0, _ = _fractional_fit(target, x_lo, x_hi, x_top, n)
     return np.diag(-p / t), np.ones(p.size), g0 * rho / t, g0
 
 
