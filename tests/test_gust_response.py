@@ -140,13 +140,17 @@ def test_root_pitch_psd_follows_the_linear_prediction(model, airspeed):
     assert np.abs(ratio - 1).max() < 0.10, ratio
 
 
-def test_freeplay_corners_exact_and_seeded_runs_repeat_under_turbulence(model):
+@pytest.mark.parametrize("kind", ["dryden", "von_karman"])
+def test_freeplay_corners_exact_and_seeded_runs_repeat_under_turbulence(model, kind):
+    # von Karman (issue 15): its filter's many poles made the region switch leave the pitch
+    # ~1e-13 rad beyond a corner while moving in, and the modal kernel chattered there
+    # (every seed at 130 m/s before the fix in dynamics/exact/kernels.py)
     s = np.deg2rad(0.01)
     nl = Freeplay(model.basis.k_alpha, s)
     runs = []
     for seed in (3, 3, 4):
         sim = Simulator(model, FlightCondition(130.0, RHO), nl, RATE, np.deg2rad(0.02))
-        sim.set_turbulence("dryden", 1.0, 30.0, seed)
+        sim.set_turbulence(kind, 1.0, 30.0, seed)
         runs.append(sim.advance(2000))
     np.testing.assert_array_equal(runs[0].pitch_rad, runs[1].pitch_rad)
     np.testing.assert_array_equal(runs[0].gust_m_s, runs[1].gust_m_s)

@@ -239,7 +239,8 @@ def _fractional_fit(target, x_lo: float, x_hi: float, x_top: float, n_poles: int
     x^2 are the eigenvalues of diag(-p^2) - c 1^T / c0 (the zeros of a rational with these
     poles and feedthrough c0), and the left-half-plane root of each gives G's zero:
     G = sqrt(c0) prod (s - s_j) / prod (s + p_i), s in units of x. Returns (p, residues
-    rho_i, sqrt(c0)) of G = sqrt(c0) (1 + sum rho_i / (s + p_i)), and the fitted power."""
+    rho_i of G = sqrt(c0) (1 + sum rho_i / (s + p_i)), sqrt(c0), the fitted power, the zeros
+    s_j)."""
     p = np.geomspace(x_lo, x_hi, n_poles) if n_poles > 1 else np.array([x_lo])
     x = np.geomspace(1e-3 * min(1.0, x_lo), 30.0 * max(x_top, x_hi), 700)
     # above the band the target continues as the bare fractional power (smooth), to 3 x_top,
@@ -267,7 +268,7 @@ def _fractional_fit(target, x_lo: float, x_hi: float, x_top: float, n_poles: int
     def power(xx):
         xx = np.asarray(xx, dtype=float)
         return c0 + (c[None, :] / (xx[..., None] ** 2 + p ** 2)).sum(axis=-1)
-    return p, rho.real, np.sqrt(c0), power
+    return p, rho.real, np.sqrt(c0), power, zeros
 
 
 def fractional_poles(length_m: float, airspeed_m_s: float, sample_period_s: float | None,
@@ -390,8 +391,8 @@ def _campbell_generator(sigma, L, u, wb) -> GustGenerator:
 def _fractional_block(L, u, h, band_limit_hz, n_fractional):
     """(a, b, c, d) of the von Karman fractional factor G: fitted (:func:`_fractional_fit`) so
     that the chain before it (compensator or limiter, core) times G makes the exact von
-    Karman spectrum, the hold's sinc^2 included. G = g0 (1 + sum rho_i / (t s + p_i)) in
-    parallel form: x_i' = -(p_i / t) x_i + y_core, G y = g0 y_core + sum (g0 rho_i / t) x_i."""
+    Karman spectrum, the hold's sinc^2 included; realised as local sections
+    (:func:`_local_sections`).""" 
     tau = L / u
     t = VON_KARMAN_CONSTANT * tau
     x_lo, x_hi, x_top = _fractional_span(tau, h, band_limit_hz)
@@ -414,8 +415,43 @@ def _fractional_block(L, u, h, band_limit_hz, n_fractional):
     # one BLAS thread: the fit rounds the same in every process (the node and an offline
     # Simulator build bit-identical filters whatever their thread pools)
     with threadpool_limits(limits=1, user_api="blas"):
-        p, rho, g0, _ = _fractional_fit(target, x_lo, x_hi, x_top, n)
-    return np.diag(-p / t), np.ones(p.size), g0 * rho / t, g0
+        p, _, g0, _, zeros = _fractional_fit(target, x_lo, x_hi, x_top, n)
+    return _local_sections(p / t, zeros / t, g0)
+
+
+def _local_sections(poles, zeros, gain):
+    """(a, b, c, d) of gain prod (s - z_j) / prod (s + p_i) (as many zeros as poles, real
+    poles ascending) as a cascade of local biproper sections: each zero (a complex pair
+    together) beside the nearest unused poles, so that every section's own partial fractions
+    are of order one. (One parallel form over all the poles has residues that cancel by
+    orders of magnitude; the exact integrator's region switches then leave the pitch off a
+    freeplay corner by more than its round-off guard, and it chatters there.)"""
+    zs = sorted(zeros, key=lambda z: (abs(z), -z.imag))
+    used = np.zeros(poles.size, dtype=bool)
+    blocks = []
+    k = 0
+    while k < len(zs):
+        z = zs[k]
+        pair = abs(z.imag) > 1e-12 * abs(z) and k + 1 < len(zs)
+        take = 2 if pair else 1
+        free = np.flatnonzero(~used)
+        near = free[np.argsort(np.abs(np.log(poles[free] / abs(z))))[:take]]
+        used[near] = True
+        pp = np.sort(poles[near])
+        if take == 1:
+            zr = -float(z.real)                        # (s + zr) / (s + p)
+            blocks.append((np.array([[-pp[0]]]), np.array([1.0]), np.array([zr - pp[0]]), 1.0))
+        else:
+            b1, b0 = -2.0 * float(z.real), float(abs(z)) ** 2   # (s^2 + b1 s + b0) / ((s+p1)(s+p2))
+            p1, p2 = pp
+            r1 = (p1 * p1 - b1 * p1 + b0) / (p2 - p1)
+            r2 = (p2 * p2 - b1 * p2 + b0) / (p1 - p2)
+            blocks.append((np.diag([-p1, -p2]), np.ones(2), np.array([r1, r2]), 1.0))
+        k += take
+    a, b, c, d = blocks[0]
+    for blk in blocks[1:]:
+        a, b, c, d = _series((a, b, c, d), blk)
+    return a, b, gain * c, gain * d
 
 
 @dataclass(frozen=True)

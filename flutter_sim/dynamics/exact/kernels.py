@@ -37,10 +37,13 @@ def _interval_root(pk_re, pk_im, g, va, da, vb, db, corners, d2s, guard, cf, cf0
         ga, gb = side * (va - corner), side * (vb - corner)
         dga, dgb = side * da, side * db
         sa = 0.0
-        # on this corner (just crossed it); when chattering at round-off, also a point that the
-        # switch's round-off left just beyond it while it moves in (the two regions' pitch
-        # disagree by more than tol there): without this the switch flips back and forth
-        if abs(ga) <= tol or (guard and ga < 0.0 and dga > 0.0):
+        # on this corner (just crossed it); also a point that the switch's round-off left just
+        # beyond it (up to 1e4 tol) while it moves in: the two regions' pitch can disagree by
+        # 1e-13 rad there (a plant with many well-separated poles, e.g. the von Karman gust
+        # filter), and an "already beyond" crossing at s = 0 would switch back, again and again
+        # (issue 15); when chattering at round-off, any such point
+        if abs(ga) <= tol or (ga < 0.0 and dga > 0.0 and -ga <= 1e4 * tol) or (
+                guard and ga < 0.0 and dga > 0.0):
             ga = 0.0
             if guard:                            # chattering at round-off: step off it
                 sa = 1e-9
