@@ -47,7 +47,8 @@ def _imports(tree) -> dict:
     return out
 
 
-@pytest.mark.parametrize("name", ["sim_node.launch.py", "two_fins.launch.py"])
+@pytest.mark.parametrize("name", ["sim_node.launch.py", "two_fins.launch.py",
+                                  "four_fins.launch.py"])
 def test_python_launch_files_use_the_jazzy_api(name):
     tree = _tree(name)
     funcs = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
@@ -96,3 +97,16 @@ def test_two_fins_are_namespaced_and_only_one_clock():
     assert '("fin1", "airspeed1"), ("fin2", "airspeed2")' in src
     assert '"publish_clock": "false"' in src
     assert "sim_node.launch.py" in src and (LAUNCH / "sim_node.launch.py").is_file()
+
+
+def test_four_fins_are_namespaced_and_none_publishes_clock():
+    # four sim_node processes (fin1 .. fin4), each through sim_node.launch.py with its own
+    # namespace and airspeed argument; no /clock (four clock sources would make it jump)
+    tree = _tree("four_fins.launch.py")
+    fins = [n for n in tree.body if isinstance(n, ast.Assign)
+            and getattr(n.targets[0], "id", "") == "FINS"][0]
+    rows = [tuple(e.value for e in elt.elts) for elt in fins.value.elts]
+    assert [r[0] for r in rows] == ["fin1", "fin2", "fin3", "fin4"]
+    assert len({r[1] for r in rows}) == 4 and all(float(r[2]) > 0 for r in rows)
+    src = (LAUNCH / "four_fins.launch.py").read_text()
+    assert '"publish_clock": "false"' in src and "sim_node.launch.py" in src

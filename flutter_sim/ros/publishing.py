@@ -34,7 +34,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from flutter_sim.dynamics.decimation import Decimator, design_antialias
+from flutter_sim.plant.outputs import BLOCK_S, INPUT_COLUMNS, PASSBAND_FRACTION, sensor_channels
 from flutter_sim.ros import messages as m
 
 __all__ = ["Streams", "SENSOR_DEPTH", "BLOCK_DEPTH", "BLOCK_S", "sensor_qos", "block_qos",
@@ -42,19 +42,9 @@ __all__ = ["Streams", "SENSOR_DEPTH", "BLOCK_DEPTH", "BLOCK_S", "sensor_qos", "b
 
 #: writer history of the decimated sample topics (0.5 s at 400 Hz)
 SENSOR_DEPTH = 200
-#: sim time per sample_block message [s], and the writer history of that topic (10 s)
-BLOCK_S = 0.05
+#: writer history of sample_block (10 s of BLOCK_S chunks)
 BLOCK_DEPTH = 200
 EVENTS_DEPTH = 20
-#: sample_block columns after the sensor channels: the inputs applied over each sample
-#: (held command after the limits [rad], actuator position [rad], hinge disturbance [N m],
-#: airspeed [m/s]), as on the ``inputs`` topic
-INPUT_COLUMNS = ("inputs.command_rad", "inputs.actuator_rad", "inputs.disturbance_nm",
-                 "inputs.airspeed_m_s", "inputs.gust_m_s")
-#: anti-aliasing passband edge as a fraction of the publish rate (140 Hz at 400 Hz: the
-#: flutter mode, 114 Hz, and the second mode, 132 Hz in vacuo, pass; stopband from 260 Hz)
-PASSBAND_FRACTION = 0.35
-
 
 def sensor_qos() -> QoSProfile:
     # reliable, so reliable readers (ros2 topic echo) get a sample re-sent after a lost
@@ -84,13 +74,12 @@ class Streams:
     """The node's publishers and encoders.
 
     node: the rclpy node; sensor_names: the tip sensors (one ``tip_accel/<name>`` each);
-    publish_clock: also ``/clock``; fs: integration sample rate [Hz]; publish_rate_hz: rate
-    of root_pitch and tip_accel/* (divides fs). ``recorder`` (a BagRecorder or None) receives
-    every published message, with the same bytes.
+    publish_clock: also ``/clock``; :meth:`configure` takes each episode's rates and filter.
+    ``recorder`` (a BagRecorder or None) receives every published message, with the same
+    bytes.
     """
 
-    def __init__(self, node, sensor_names: list[str], publish_clock: bool,
-                 noise_std: float = 0.0, fs: int = 2000, publish_rate_hz: int = 500) -> None:
+    def __init__(self, node, sensor_names: list[str], publish_clock: bool) -> None:
         self.node = node
         self.sensor_names = list(sensor_names)
         self.pitch = node.create_publisher(JointState, "root_pitch", sensor_qos())
@@ -110,43 +99,18 @@ class Streams:
         #: log time of sample_block and of the low-rate messages, so the bag stays in
         #: log-time order (readers of a crash-cut MCAP need it)
         self.now_ns: int | None = None
-        self.channels = ["root_pitch.position", "root_pitch.velocity", "root_pitch.effort"]
-        for s in self.sensor_names:
-            self.channels += [f"tip_accel/{s}.linear_acceleration.z",
-                              f"tip_accel/{s}.angular_velocity.x",
-                              f"tip_accel/{s}.angular_velocity.y"]
+        self.channels = sensor_channels(self.sensor_names)
         self.block_labels = ("sample", ",".join(["stamp_sec", "stamp_nanosec", "sim_time_s",
                                                  *self.channels, *INPUT_COLUMNS]))
-        self.configure(fs, publish_rate_hz, noise_std)
 
-    def configure(self, fs: int, publish_rate_hz: int, noise_std: float) -> None:
-        """Rates and noise of the next episode (call new_episode after)."""
-        self.fs = int(fs)
-        self.decimation = self.fs // int(publish_rate_hz)
-        self.filter = design_antialias(self.fs, self.decimation,
-                                       PASSBAND_FRACTION * self.fs / self.decimation)
-        self.block_len = max(1, int(round(BLOCK_S * self.fs)))
+    def configure(self, queue, noise_std: float) -> None:
+        """The next episode's output queue (rates and filter, flutter_sim.plant.outputs) and
+        sensor noise."""
+        self.fs = queue.fs
+        self.decimation = queue.decimation
+        self.filter = queue.filter
         self.make_templates(noise_std)
-        self.new_episode()
-
-    def new_episode(self) -> None:
-        """Forget the samples of the previous episode (a new run starts at index 0)."""
-        self.decimator = Decimator(self.filter, len(self.channels))
-        self.raw = np.zeros((0, len(self.channels) + len(INPUT_COLUMNS)))
-        self.raw_first = 0        # episode index of raw[0]
-        # stamps of raw rows fixed when they became due (a re-stamp later applies only to
-        # samples not yet sent: a sample keeps one stamp on every topic)
-        self.raw_stamps = np.zeros(0, dtype=np.int64)
-        self.out_rows = np.zeros((0, len(self.channels) + len(INPUT_COLUMNS)))
-        self.in_hist = np.zeros((0, len(INPUT_COLUMNS)))   # inputs of rows from in_first on
-        self.in_first = 0
-        self.out_index = np.zeros(0, dtype=np.int64)
         self.last_stamp_ns: int | None = None   # the newest root_pitch stamp published
-
-    @property
-    def filter_delay_samples(self) -> int:
-        """Integrated samples needed beyond an output's index before it can be computed."""
-        return self.filter.delay
 
     def make_templates(self, noise_std: float) -> None:
         """CDR templates of the sample topics; the covariance diagonals carry the variance of
@@ -200,56 +164,15 @@ class Streams:
                 "ground_truth": self.truth.topic_name,
                 "tip_accel": {s: p.topic_name for s, p in self.imu.items()}}
 
-    def push(self, rows: np.ndarray) -> None:
-        """The next integrated samples of the episode, (n, columns): the sensor ``channels``
-        (with sensor noise), then ``INPUT_COLUMNS`` (as applied). All are queued for
-        sample_block; the channels run through the decimator, and each output sample takes
-        the inputs applied at its own sample (exact values, not filtered) for ``inputs``."""
-        rows = np.asarray(rows, dtype=float)
-        nc = len(self.channels)
-        self.raw = np.concatenate([self.raw, rows])
-        self.in_hist = np.concatenate([self.in_hist, rows[:, nc:]])
-        out, idx = self.decimator.push(rows[:, :nc])
-        if idx.size:
-            out = np.hstack([out, self.in_hist[idx - self.in_first]])
-            self.out_rows = np.concatenate([self.out_rows, out])
-            self.out_index = np.concatenate([self.out_index, idx])
-        keep = max(self.decimator.next_out - self.in_first, 0)   # rows of later outputs
-        self.in_hist = self.in_hist[keep:]
-        self.in_first += keep
-
-    def publish_due(self, due: int, stamps, flush: bool = False,
-                    max_outputs: int | None = None) -> int:
-        """Publish the queued output samples with index < due (a tick's worth: evenly
-        paced), at most ``max_outputs`` of them (after a stall the backlog leaves at a
-        bounded pace, never in a burst), and the full-rate blocks complete below the samples
-        sent (all of them when ``flush``). stamps: the episode's StampBase. Returns the index
-        below which every sample is now sent (<= due)."""
-        n = int(np.searchsorted(self.out_index, due, side="left"))
-        if max_outputs is not None and not flush and n > max_outputs:
-            n = max_outputs
-            due = int(self.out_index[n - 1]) + 1
-        if n:
-            self._publish_outputs(self.out_rows[:n], stamps.stamp(self.out_index[:n]))
-            self.out_rows, self.out_index = self.out_rows[n:], self.out_index[n:]
-        if due > 0:
-            t = stamps.stamp(due - 1)
-            self.now_ns = t if self.now_ns is None else max(self.now_ns, t)
-        fixed = self.raw_first + self.raw_stamps.size
-        upto = min(due, self.raw_first + self.raw.shape[0])
-        if upto > fixed:
-            self.raw_stamps = np.concatenate(
-                [self.raw_stamps, stamps.stamp(np.arange(fixed, upto, dtype=np.int64))])
-        while True:
-            avail = min(due, self.raw_first + self.raw.shape[0]) - self.raw_first
-            if avail <= 0 or (avail < self.block_len and not flush):
-                break
-            k = min(avail, self.block_len)
-            self._publish_raw(self.raw[:k], self.raw_first, self.raw_stamps[:k])
-            self.raw = self.raw[k:]
-            self.raw_stamps = self.raw_stamps[k:]
-            self.raw_first += k
-        return due
+    def publish(self, due) -> None:
+        """What the plant made due (flutter_sim.plant.outputs.Due): the output samples, one
+        message per topic per sample, then the full-rate chunks; ``now_ns`` follows it."""
+        if due.now_ns is not None:
+            self.now_ns = due.now_ns if self.now_ns is None else max(self.now_ns, due.now_ns)
+        if due.outputs.shape[0]:
+            self._publish_outputs(due.outputs, due.output_stamps_ns)
+        for rows, first, st in due.blocks:
+            self._publish_raw(rows, first, st)
 
     def _publish_outputs(self, rows: np.ndarray, stamp_ns: np.ndarray) -> None:
         """Output samples: the decimated channels and the inputs at the same samples, one

@@ -15,3 +15,40 @@ def recording_failed_status(node_name: str, exc: OSError) -> DiagnosticStatus:
         message=str(exc), hardware_id="flutter_sim_fin",
         values=[KeyValue(key="errno", value=str(exc.errno)),
                 KeyValue(key="file", value=str(getattr(exc, "path", "") or ""))])
+
+
+def open_bag(node, plant, out, params: dict, time_mode: str):
+    """A BagRecorder under params["record_dir"] named after the node and the UTC time, with
+    every topic of ``out`` declared and the fin config, parameters and node metadata."""
+    import json
+    from datetime import datetime, timezone
+    from pathlib import Path
+
+    import yaml
+
+    from flutter_sim.bag.recorder import BagRecorder
+
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    base = node.get_fully_qualified_name().strip("/").replace("/", "_")
+    root = Path(params["record_dir"]).expanduser()
+    bag_dir = root / f"{base}_{stamp}"
+    k = 1
+    while bag_dir.exists():
+        k += 1
+        bag_dir = root / f"{base}_{stamp}_{k}"
+    rec = BagRecorder(bag_dir, custom_data={"flutter_sim.parameters": json.dumps(params, sort_keys=True),
+                                            "flutter_sim.fin_digest": plant.model.digest,
+                                            "flutter_sim.time_source": time_mode})
+    out.add_bag_topics(rec)
+    rec.add_metadata("flutter_sim.fin_config", {
+        "yaml": yaml.safe_dump(plant.fin_mapping, sort_keys=False),
+        "path": str(plant.fin_path), "digest": plant.model.digest})
+    rec.add_metadata("flutter_sim.parameters", {k: json.dumps(v) for k, v in params.items()})
+    rec.add_metadata("flutter_sim.node", {
+        "name": node.get_fully_qualified_name(), "sensors": json.dumps(plant.sensor_names),
+        "topics": json.dumps(out.topic_names()), "time_source": time_mode,
+        "sample_rate_hz": str(plant.fs), "publish_rate_hz": str(plant.publish_rate_hz),
+        "antialias_passband_hz": f"{out.filter.passband_hz:g}",
+        "antialias_stopband_hz": f"{out.filter.stopband_hz:g}",
+        "antialias_taps": json.dumps(out.filter.taps.tolist())})
+    return rec

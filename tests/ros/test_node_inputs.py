@@ -145,8 +145,9 @@ def test_commands_disturbance_ramp_and_excitation_are_applied_and_recorded(run):
              "airspeed_m_s": [m.velocity[3] for _, m in inputs]}
     for name, values in topic.items():   # the applied values, not filtered
         assert np.array_equal(block[f"inputs.{name}"][at], values), name
-    # every integrated sample (2 kHz) from here on
-    t = block_stamps * 1e-9
+    # every integrated sample (2 kHz) from here on; the ramp and the burst are defined in sim
+    # time (a slip on a busy machine re-stamps, it does not stretch sim time)
+    t = block["sim_time_s"]
     command, delta = block["inputs.command_rad"], block["inputs.actuator_rad"]
     moment, speed = block["inputs.disturbance_nm"], block["inputs.airspeed_m_s"]
     on = np.nonzero(command != 0.0)[0][0]

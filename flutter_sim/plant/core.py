@@ -1,0 +1,482 @@
+"""The plant: one fin's episode logic as a plain object stepped in sim time (no ROS).
+
+:class:`Plant` holds what a run of the fin is, whoever drives it (``sim_node`` in real time,
+an offline loop, a test):
+
+* the model (built once) and, per episode, the Simulator (Eq. 18 with the freeplay of Eq. 12,
+  :mod:`flutter_sim.dynamics.simulator`) with its inputs: the held command and hinge
+  disturbance, the excitation generator, turbulence and 1-cosine gusts, the airspeed ramp;
+* the sensor noise (seeded), the anti-aliasing and decimation and the full-rate chunks
+  (:class:`flutter_sim.plant.outputs.OutputQueue`);
+* the live regime monitor (:class:`flutter_sim.analysis.regimes.RegimeMonitor`, called in
+  :meth:`Plant.classify` only) and the linear ground truth at the current condition;
+* episode start, reset and divergence; the real-time pacing and the falling-behind
+  accounting (:class:`flutter_sim.plant.pacing.Pacer`) when a real-time driver asks for it
+  (:meth:`Plant.advance`).
+
+Settings are the node's parameters by name (:data:`flutter_sim.ros.parameters.PARAMETERS`,
+plain data: SI units, degrees only in ``*_deg`` names). :meth:`Plant.apply` takes a set of
+changes at once (unchanged values are no-ops; one restart at most); :meth:`Plant.schedule`
+queues changes at sim times, applied exactly at the sample whose time reaches them.
+
+Offline: ``plant.integrate(n)`` then ``plant.take_all()`` give every sample (what the node
+publishes on ``sample_block``). Events (start, restart, diverged, falling_behind, ...) and
+log lines are queued on ``plant.events`` / ``plant.logs`` for the driver to send and drained
+by it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from flutter_sim.plant.outputs import INPUT_COLUMNS, Due, OutputQueue, sensor_channels
+from flutter_sim.plant.pacing import MAX_BATCH_SAMPLES, Pacer, StampBase
+
+__all__ = ["Plant", "AMPLITUDE_BOUND_RAD", "sensor_channels"]
+
+#: the Simulator stops an episode when |alpha| reaches this (divergent flutter) [rad]
+AMPLITUDE_BOUND_RAD = math.radians(10.0)
+#: integrate this far ahead of the clock, beyond the filter's half length [wall s]
+_LEAD_S = 0.01
+#: window of the live regime monitor [s]
+MONITOR_WINDOW_S = 0.5
+#: the setting kinds (PARAMETERS[name].apply) that need a new episode
+_RESTART_KINDS = {"restart", "fixed"}
+
+
+class Plant:
+    """One fin, stepped in sim time. ``settings``: parameter name -> value (all of
+    PARAMETERS); ``model``: an AeroelasticModel to reuse (else built from fin_config);
+    ``external``: paced by an external clock (use_sim_time) rather than the wall clock."""
+
+    def __init__(self, settings: dict, model=None, external: bool = False,
+                 warm: bool = True) -> None:
+        self.p = dict(settings)
+        self.external = bool(external)
+        self.events: list[tuple[str, dict]] = []
+        self.logs: list[tuple[str, str]] = []
+        self._build_model(model, warm)
+        self.channels = sensor_channels(self.sensor_names)
+        self.rng = np.random.default_rng(self.p["noise_seed"])
+        self.run_sim_s = 0.0            # sim time taken in this run (every episode) [s]
+        self.run_behind_episodes = 0    # falling-behind episodes of finished episodes
+        self.run_slipped_s = 0.0
+        self._schedule: list[tuple[int, dict]] = []
+        self._flutter_cache: dict = {}
+        self.start_episode()
+
+    # -- set-up --------------------------------------------------------------------------------
+    def _build_model(self, model, warm: bool) -> None:
+        from flutter_sim.config import config_to_mapping, default_fin_config_path, load_fin_config
+        from flutter_sim.dynamics.simulator import warm_up
+        from flutter_sim.system import build_aeroelastic_model
+
+        t0 = time.monotonic()
+        self.fin_path = Path(self.p["fin_config"] or default_fin_config_path())
+        self.fin_cfg = load_fin_config(self.fin_path)
+        basis = self.p["basis"]
+        if self.fin_cfg.support.kind == "clamped":  # no pitch DOF: only the direct basis exists
+            basis = "direct"
+            self.logs.append(("warning", "clamped root in the fin config: no pitch DOF, no "
+                              "freeplay; streaming the linear fin (root_pitch stays 0, "
+                              "freeplay_deg and basis are ignored)"))
+        self.basis = basis
+        self.model = model if model is not None else build_aeroelastic_model(self.fin_cfg, basis=basis)
+        if warm:   # numba kernels, before any clock starts
+            warm_up(self.model, float(self.p["sample_rate_hz"]))
+        self.fin_mapping = config_to_mapping(self.fin_cfg)
+        self.sensor_names = list(self.model.sensors) or list(self.fin_cfg.sensors)
+        self.build_s = time.monotonic() - t0
+
+    # -- settings ------------------------------------------------------------------------------
+    @property
+    def lockstep(self) -> bool:
+        """command_wait_s > 0: co-simulation, one sample per controller reply, full rate."""
+        return float(self.p["command_wait_s"]) > 0.0
+
+    @property
+    def publish_rate_hz(self) -> int:
+        """Rate of the decimated stream [Hz] (the sample rate in lockstep)."""
+        return self.fs if self.lockstep else int(self.p["publish_rate_hz"])
+
+    @property
+    def forced(self) -> bool:
+        """The response is driven (turbulence, excitation or a command/disturbance other than
+        0), not a free response from the initial condition: the regime monitor's hook."""
+        sim = self.sim
+        return (self.p["turbulence_model"] != "none" or self.p["excitation_type"] != "none"
+                or sim.turbulence is not None or self._driven)
+
+    def condition(self):
+        from flutter_sim.dynamics.simulator import FlightCondition
+
+        u = float(self.p["airspeed"])
+        # matched Mach (aero.mach: matched): M = U / a, the Simulator interpolates the fit
+        return FlightCondition(airspeed_m_s=u, air_density_kg_m3=float(self.p["air_density"]),
+                               mach=self.model.mach_at(u))
+
+    def _nonlinearity(self):
+        from flutter_sim.dynamics.nonlinearity import Freeplay
+
+        return Freeplay(self.model.basis.k_alpha, math.radians(self.p["freeplay_deg"]))
+
+    def check(self, name: str, value) -> str | None:
+        """A reason the model cannot take ``value`` for ``name`` (beyond the table's range)."""
+        if name == "airspeed":
+            try:  # matched Mach: the Mach number U / a must lie inside the aero tables
+                self.model.at_mach(self.model.mach_at(float(value)))
+            except ValueError as exc:
+                return f"airspeed {value!r}: {exc}"
+        return None
+
+    def apply(self, changes: dict) -> dict:
+        """Apply a set of setting changes at once, from the current sample. Values equal to
+        the current ones are dropped (no-ops). Returns the changes that took effect; a restart
+        kind (or a change of lockstep, or a halted episode) starts one new episode."""
+        from flutter_sim.ros.parameters import PARAMETERS, excitation_from
+
+        changed = {k: v for k, v in changes.items() if k in PARAMETERS and self.p.get(k) != v}
+        if not changed:
+            return {}
+        was_lockstep = self.lockstep
+        self.p.update(changed)
+        kinds = {PARAMETERS[n].apply for n in changed}
+        if "noise" in kinds:
+            if "noise_seed" in changed:
+                self.rng = np.random.default_rng(self.p["noise_seed"])
+        if kinds & _RESTART_KINDS or self.halted or self.lockstep != was_lockstep:
+            self.restart_pending = "restart"
+            return changed
+        if "live" in kinds:
+            self._apply_condition()
+            self.sim.set_nonlinearity(self._nonlinearity())
+            self.sim.set_damping(float(self.p["modal_damping_ratio"]))
+            self.monitor.set_freeplay(math.radians(self.p["freeplay_deg"]))
+            self.monitor.mark_change()
+        if "excite" in kinds:
+            self.sim.set_excitation(excitation_from(self.p, self.sim.time_s))
+        if "gust" in kinds:
+            self._apply_turbulence()
+        if "timing" in kinds and not self.pacer.external:
+            now = time.monotonic()
+            self.pacer.set_factor(float(self.p["real_time_factor"]), now,
+                                  max(self.pacer.due_wall(now) - 1, 0))
+        return changed
+
+    def schedule(self, changes_at: list[tuple[float, dict]]) -> None:
+        """Queue setting changes at sim times of this episode [s]: each applies (as
+        :meth:`apply`) at the first sample whose time is >= its time; integration splits its
+        batches there, so the result does not depend on how the driver batches. Restart kinds
+        are refused (a schedule runs inside one episode)."""
+        from flutter_sim.ros.parameters import PARAMETERS
+
+        for t, changes in changes_at:
+            bad = [k for k in changes if PARAMETERS[k].apply in _RESTART_KINDS]
+            if bad or not math.isfinite(t) or t < 0.0:
+                raise ValueError(f"schedule at {t!r} s: {', '.join(bad) or 'time'} cannot be "
+                                 "scheduled (restart settings, or a time that is not >= 0)")
+            self._schedule.append((int(math.ceil(t * self.fs - 1e-9)), dict(changes)))
+        self._schedule.sort(key=lambda item: item[0])
+
+    def _apply_condition(self) -> None:
+        """Airspeed and density: a step, or with airspeed_rate > 0 a ramp toward airspeed."""
+        from flutter_sim.dynamics.simulator import FlightCondition
+
+        rate = float(self.p["airspeed_rate"])
+        rho = float(self.p["air_density"])
+        cur = self.sim.condition
+        if rate > 0.0:
+            if cur.air_density_kg_m3 != rho:
+                self.sim.set_condition(FlightCondition(cur.airspeed_m_s, rho))
+            self.sim.set_airspeed_target(float(self.p["airspeed"]), rate)
+        elif (cur.airspeed_m_s, cur.air_density_kg_m3) != (float(self.p["airspeed"]), rho):
+            self.sim.set_condition(self.condition())
+
+    def _apply_turbulence(self) -> None:
+        kind = self.p["turbulence_model"]
+        if kind == "none" and self.sim.turbulence is None:
+            return          # no gust states at all: the plain (cheaper) plant
+        self.sim.set_turbulence(kind, float(self.p["turbulence_sigma_m_s"]),
+                                float(self.p["turbulence_length_m"]),
+                                int(self.p["turbulence_seed"]))
+
+    # -- inputs --------------------------------------------------------------------------------
+    def set_command(self, delta_rad: float) -> None:
+        self.sim.set_command(float(delta_rad))
+        self._driven = self._driven or delta_rad != 0.0
+
+    def set_disturbance(self, moment_nm: float) -> None:
+        self.sim.set_hinge_disturbance(float(moment_nm))
+        self._driven = self._driven or moment_nm != 0.0
+
+    def fire_gust(self, gradient_m: float, amplitude_m_s: float):
+        """A 1-cosine gust from the next sample (the Simulator's GustEvent; ValueError if
+        refused, the plant unchanged)."""
+        g = self.sim.fire_gust(gradient_m, amplitude_m_s)
+        self._driven = True
+        return g
+
+    # -- episodes ------------------------------------------------------------------------------
+    def start_episode(self, event: str = "start") -> None:
+        """A new run from the initial condition at sample 0 (unanchored: no stamps yet)."""
+        from flutter_sim.analysis.regimes import RegimeMonitor
+        from flutter_sim.dynamics.simulator import Simulator
+        from flutter_sim.ros.parameters import actuator_from, excitation_from
+
+        if getattr(self, "pacer", None) is not None:
+            self.run_behind_episodes += self.pacer.behind_episodes
+            self.run_slipped_s += self.pacer.total_slipped_s
+        self.fs = int(self.p["sample_rate_hz"])
+        self.queue = OutputQueue(len(self.channels), self.fs, self.fs // self.publish_rate_hz)
+        self.sim = Simulator(self.model, self.condition(), self._nonlinearity(),
+                             sample_rate_hz=self.fs,
+                             initial_pitch_rad=math.radians(self.p["initial_pitch_deg"]),
+                             structural_damping=float(self.p["modal_damping_ratio"]),
+                             amplitude_bound_rad=AMPLITUDE_BOUND_RAD,
+                             actuator=actuator_from(self.p))
+        self.sim.set_excitation(excitation_from(self.p, 0.0))
+        self._driven = False
+        self._apply_turbulence()
+        self.monitor = RegimeMonitor(self.fs, window_s=MONITOR_WINDOW_S,
+                                     freeplay_rad=math.radians(self.p["freeplay_deg"]))
+        self.pending_pitch: list[np.ndarray] = []
+        self.halted = False
+        self.regime = None
+        self.published = 0            # samples of this episode taken (due and sent)
+        self.stamps: StampBase | None = None
+        self.pacer = Pacer(self.fs, float(self.p["real_time_factor"]), time.monotonic(),
+                           external=self.external)
+        self.episode_event = event
+        self.restart_pending = None
+        self.diverged_pending = False
+        self._schedule = []
+        self._last_take = time.monotonic()
+
+    @property
+    def integrated(self) -> int:
+        return self.pacer.integrated
+
+    def warm(self) -> None:
+        """The work of the first blocks before the clock is anchored: the new Simulator's
+        propagators (first call), the lead integrated ahead."""
+        if self.pacer.integrated == 0 and not self.halted:
+            self.integrate(max(self.lead(), 1))
+
+    def anchor(self, now_ns: int, last_stamp_ns: int = -1) -> None:
+        """Anchor the episode's stamps at ``now_ns`` (never at or before the last stamp sent
+        in wall pacing); mid-episode the samples not yet taken take the new base."""
+        if last_stamp_ns >= 0 and not self.external:
+            now_ns = max(now_ns, last_stamp_ns + 1_000_000_000 // self.fs)
+        self.stamps = StampBase(self.fs, now_ns, self.published)
+        self.pacer.external = self.external
+        self.pacer.start(time.monotonic(), self.published)
+
+    def lead(self) -> int:
+        """Samples integrated ahead of the clock: the filter's half length plus one chunk;
+        none in lockstep."""
+        if self.lockstep:
+            return 0
+        return self.queue.delay + self.chunk()
+
+    def chunk(self) -> int:
+        """Samples per Simulator call: the plant integrates in chunks that start at multiples
+        of this index, whoever drives it and however its requests fall, so a real-time run
+        and an offline run with the same settings make the same calls and give the same bits
+        (the exact integrator's round-off depends on where a call starts: ~1e-12 relative).
+        _LEAD_S of wall time at factor 1 (20 samples at 2 kHz: the per-call cost, ~0.1 ms,
+        stays a few % of a core), longer at higher factors, 1 in lockstep."""
+        if self.lockstep:
+            return 1
+        f = 1.0 if self.external else float(self.p["real_time_factor"])
+        return max(1, min(int(math.ceil(_LEAD_S * min(max(f, 1.0), 4.0) * f * self.fs)),
+                          MAX_BATCH_SAMPLES))
+
+    def integrate(self, n: int) -> int:
+        """Integrate at least n samples, up to the next chunk boundary (:meth:`chunk`; fewer
+        at a divergence). A scheduled change is applied before the sample it is due at (the
+        call splits there). Returns the number integrated."""
+        done = 0
+        c = self.chunk()
+        target = -(-(self.pacer.integrated + int(n)) // c) * c
+        while self.pacer.integrated < target and not self.halted:
+            i = self.pacer.integrated
+            if self._schedule and self._schedule[0][0] <= i:
+                _, changes = self._schedule.pop(0)
+                changed = self.apply(changes)
+                if changed:
+                    self.events.append(("parameters", {"changed": changed, "scheduled": True}))
+                continue
+            stop = (i // c + 1) * c
+            if self._schedule:
+                stop = min(stop, self._schedule[0][0])
+            k = self._integrate(stop - i)
+            done += k
+            if k == 0:
+                break
+        return done
+
+    def _integrate(self, n: int) -> int:
+        block = self.sim.advance(n)
+        k = len(block.time_s)
+        finite = np.isfinite(block.pitch_rad) & np.isfinite(block.pitch_rate_rad_s)
+        if not finite.all():
+            k = int(np.argmin(finite))  # keep the finite prefix only: nothing bogus goes out
+        if k:
+            cols = [block.pitch_rad, block.pitch_rate_rad_s, block.hinge_moment_nm]
+            for s in self.sensor_names:
+                sb = block.sensors[s]
+                cols += [sb.normal_accel_m_s2, sb.rate_x_rad_s, sb.rate_y_rad_s]
+            rows = np.column_stack([np.asarray(c[:k], dtype=float) for c in cols])
+            std = float(self.p["noise_std"])
+            if std > 0.0:
+                rows = rows + self.rng.normal(0.0, std, rows.shape)
+            # the inputs as applied (no sensor noise)
+            inputs = [block.command_rad, block.actuator_rad, block.disturbance_nm,
+                      block.airspeed_m_s, block.gust_m_s]
+            if all(len(c) >= k for c in inputs):
+                inputs = np.column_stack([np.asarray(c[:k], dtype=float) for c in inputs])
+            else:
+                inputs = np.zeros((k, len(INPUT_COLUMNS)))
+                inputs[:, 3] = self.sim.condition.airspeed_m_s
+            self.queue.push(np.hstack([rows, inputs]))
+            self.pending_pitch.append(np.asarray(block.pitch_rad[:k], dtype=float))
+        self.pacer.advanced(k)
+        if block.diverged or k < len(block.time_s):
+            self.halted = True
+            self.diverged_pending = True
+        return k
+
+    # -- the samples out -----------------------------------------------------------------------
+    def take(self, due: int, flush: bool = False, cap: int | None = None) -> Due:
+        """The outputs and chunks due (index < due; with flush the partial last chunk too)."""
+        if self.stamps is None or (due <= self.published and not flush):
+            return Due(np.zeros((0, self.queue.out_rows.shape[1])), np.zeros(0, np.int64), [],
+                       self.queue.now_ns)
+        due, got = self.queue.take(due, self.stamps, flush=flush, max_outputs=cap)
+        if due > self.published:
+            self.run_sim_s += (due - self.published) / self.fs
+            self.published = due
+        return got
+
+    def take_all(self) -> Due:
+        """Offline: everything integrated, stamped from 0 at sample 0 if not anchored."""
+        if self.stamps is None:
+            self.anchor(0)
+        return self.take(self.pacer.integrated, flush=True)
+
+    def flush(self) -> Due:
+        """Everything integrated, up to the run's end (the end of an episode)."""
+        end = self.end_index
+        upto = self.pacer.integrated if end is None else min(self.pacer.integrated, end)
+        return self.take(upto, flush=True)
+
+    def advance(self, now_wall: float, due: int, controlled: bool = False,
+                clock_now_ns=None) -> Due | None:
+        """One real-time step: account the samples due (``due``, from the wall clock or the
+        external clock) against those sent, integrate to due + lead in bounded batches, take
+        what is due (the clock stepping by output samples, the backlog capped). Events go to
+        ``self.events``. clock_now_ns(): the driver's clock, to re-stamp after a slip."""
+        due, event, dropped = self.pacer.account(now_wall, due, self.published)
+        if event is not None:
+            self.events.append((event.kind, {"event": event}))
+        if dropped and not self.p["publish_clock"] and clock_now_ns is not None:
+            # the clock ran on while the plant could not: the samples not yet sent are stamped
+            # from the clock's time now (the sim paused for the slip, as an overrun of a
+            # real-time loop does), so stamps stay near the clock
+            now_ns = clock_now_ns()
+            last = self.stamps.stamp(self.published - 1) if self.published else -1
+            if now_ns is not None:
+                self.stamps = StampBase(self.fs, max(now_ns, last + 10**9 // self.fs),
+                                        self.published)
+        lead = self.lead()
+        want = due + lead
+        duration = float(self.p["duration_s"])
+        end = None
+        if duration > 0.0:
+            # the run's remaining samples, counted from those already published
+            end = self.published + int(round((duration - self.run_sim_s) * self.fs))
+            want = min(want, end)
+            due = min(due, end)
+        n = min(want - self.pacer.integrated, self.pacer.limit())
+        if controlled:
+            n = min(n, 1)   # one sample, then the controller's reply
+        # integrate in batches of at least half the lead (per-call cost), or to the end
+        if n > 0 and (n >= max(min(lead // 2, self.pacer.limit()), 1)
+                      or self.pacer.integrated + n == end or self.pacer.integrated < due):
+            self.integrate(n)
+            if self.halted:
+                return None
+        due = min(due, self.pacer.integrated)
+        if due > 0 and not (end is not None and due >= end):
+            m = self.queue.decimation
+            due = ((due - 1) // m) * m + 1      # the clock steps by output samples
+        return self.take(due, cap=self._cap())
+
+    def _cap(self) -> int | None:
+        """At most a couple of output samples per tick (a backlog after a stall leaves at up to
+        twice the rate, not in a burst that overflows subscribers' queues); above factor 1 the
+        cap grows with the wall time since the last take. None with an external clock."""
+        now = time.monotonic()
+        span = self.tick_period
+        if self.pacer.factor > 1.0:
+            span = max(span, now - self._last_take)
+        self._last_take = now
+        if self.external:
+            return None
+        return max(2, int(math.ceil(2.0 * self.pacer.factor * span * self.publish_rate_hz)))
+
+    #: the driver's tick period [wall s] (the cap of :meth:`advance` scales with it)
+    tick_period = 1.0 / 400.0
+
+    def finished(self) -> bool:
+        """duration_s > 0 and reached."""
+        duration = float(self.p["duration_s"])
+        return duration > 0.0 and self.run_sim_s >= duration - 0.5 / self.fs
+
+    @property
+    def end_index(self) -> int | None:
+        duration = float(self.p["duration_s"])
+        if duration <= 0.0:
+            return None
+        return self.published + int(round((duration - self.run_sim_s) * self.fs))
+
+    # -- regime and ground truth ---------------------------------------------------------------
+    def classify(self, diverged: bool = False):
+        """The live regime monitor over the pitch integrated since the last call (the one
+        place RegimeMonitor is called). Returns (estimate or None, regime changed)."""
+        block = np.concatenate(self.pending_pitch) if self.pending_pitch else np.zeros(0)
+        self.pending_pitch = []
+        est = self.monitor.update(block, diverged=diverged)
+        if est is None:
+            return None, False
+        changed = est.regime != self.regime
+        self.regime = est.regime
+        return est, changed
+
+    def truth_key(self) -> tuple:
+        c = self.sim.condition
+        return (float(c.airspeed_m_s), float(c.air_density_kg_m3),
+                float(self.p["modal_damping_ratio"]))
+
+    def ground_truth(self, key: tuple):
+        """The linear ground truth (flutter_sim.analysis.flutter.ground_truth) at key =
+        (airspeed [m/s], density [kg/m^3], damping ratio); the flutter point is computed once
+        per (density, damping)."""
+        from flutter_sim.analysis.flutter import ground_truth, state_space_flutter
+
+        flutter = self._flutter_cache.get(key[1:])
+        if flutter is None:
+            flutter = state_space_flutter(self.model, key[1], damping_ratio=key[2],
+                                          airspeeds=np.arange(5.0, 400.0 + 1e-9, 5.0))
+            self._flutter_cache[key[1:]] = flutter
+        return ground_truth(self.model, key[0], key[1], key[2], flutter=flutter)
+
+    def stats(self) -> dict:
+        """Whole-run figures (a reset does not zero them)."""
+        return {"sim_s": self.run_sim_s,
+                "behind_episodes": self.run_behind_episodes + self.pacer.behind_episodes,
+                "slipped_s": self.run_slipped_s + self.pacer.total_slipped_s}

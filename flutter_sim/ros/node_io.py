@@ -1,0 +1,258 @@
+"""The sim node's inputs: parameters, services, subscriptions, the clock and the graph
+checks (a mixin of :class:`flutter_sim.ros.node.SimNode`; the plant does the work)."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import SetParametersResult
+
+from flutter_sim.ros.parameters import PARAMETERS, coerce, validate, validate_together
+
+__all__ = ["NodeIO", "DuplicateNodeError", "CLOCK_WARN_REPEAT_S"]
+
+#: use_sim_time without /clock: the warning repeats at this period [s]
+CLOCK_WARN_REPEAT_S = 10.0
+
+
+class DuplicateNodeError(RuntimeError):
+    """Another node with this node's fully qualified name runs on the graph."""
+
+
+class NodeIO:
+    # -- parameters ----------------------------------------------------------------------------
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """rclpy's parameter services call this: refuse an unknown name by name (stock rclpy
+        says "Invalid access to undeclared parameter(s): []")."""
+        for par in parameter_list:
+            if not self.has_parameter(par.name):
+                return SetParametersResult(successful=False, reason=validate(par.name, None))
+            if par.name in PARAMETERS:   # before rclpy's type check, whose reason names nothing
+                reason = validate(par.name, par.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        return super().set_parameters_atomically(parameter_list)
+
+    def _pre_set(self, parameters: list[Parameter]) -> list[Parameter]:
+        out = []
+        for par in parameters:
+            value = coerce(par.name, par.value)
+            if value is not par.value and isinstance(value, float):
+                par = Parameter(par.name, Parameter.Type.DOUBLE, value)
+            out.append(par)
+        return out
+
+    def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
+        new = dict(self.p) if hasattr(self, "p") else {}
+        for par in parameters:
+            if par.name == "use_sim_time":   # rclpy's own; its TimeSource switches the clock
+                if not isinstance(par.value, bool):
+                    return SetParametersResult(successful=False, reason=(
+                        f"use_sim_time: expected bool, got {type(par.value).__name__} {par.value!r}"))
+                if par.value and new.get("publish_clock"):
+                    return SetParametersResult(successful=False, reason=(
+                        "use_sim_time: cannot be true while publish_clock is true (the node "
+                        "would follow its own /clock)"))
+                continue
+            if par.name not in PARAMETERS:   # rclpy's other own parameters: rclpy checks them
+                continue
+            reason = validate(par.name, par.value)
+            if not reason and hasattr(self, "plant"):
+                reason = self.plant.check(par.name, par.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            new[par.name] = coerce(par.name, par.value)
+        reason = validate_together(new)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, parameters: list[Parameter]) -> None:
+        """One accepted set of changes: applied at once by the plant (unchanged values are
+        no-ops), at most one restart."""
+        if not hasattr(self, "plant"):
+            return
+        changed = {par.name: par.value for par in parameters if par.name in PARAMETERS}
+        self.out.record_parameter_event(self._now_ns(), self.get_fully_qualified_name(),
+                                        {par.name: par.value for par in parameters})
+        sim_time = [par.value for par in parameters if par.name == "use_sim_time"]
+        if sim_time and bool(sim_time[-1]) != self.sim_time_active:
+            self._switch_time_source(bool(sim_time[-1]))
+        if not changed:
+            return
+        halted = self.plant.halted
+        applied = self.plant.apply(changed)
+        if not applied and not halted:
+            return
+        if any(PARAMETERS[n].apply == "noise" for n in applied):
+            self.out.make_templates(float(self.p["noise_std"]))
+        if self.plant.restart_pending or halted:
+            return self._episode("restart")
+        self._emit_event("parameters", changed=applied)
+
+    # -- services and inputs -------------------------------------------------------------------
+    def _on_reset(self, request, response):
+        self._episode("reset")
+        response.success = True
+        response.message = f"restarted from initial_pitch_deg {self.p['initial_pitch_deg']:g}"
+        return response
+
+    def _on_fire_gust(self, request, response):
+        """~/fire_gust (std_srvs/Trigger): a 1-cosine gust of gust_gradient_m and
+        gust_amplitude_m_s whose front reaches the gust reference point at the next sample."""
+        h, w0 = float(self.p["gust_gradient_m"]), float(self.p["gust_amplitude_m_s"])
+        try:
+            g = self.plant.fire_gust(h, w0)
+        except ValueError as exc:   # one gust at a time: refused with the reason
+            response.success, response.message = False, f"fire_gust refused: {exc}"
+            return response
+        u = float(self.plant.sim.condition.airspeed_m_s)
+        self._emit_event("gust", gradient_m=h, amplitude_m_s=w0, start_s=g.start_s,
+                         duration_s=g.duration_s(u))
+        response.success = True
+        response.message = (f"1-cosine gust H = {h:g} m, w0 = {w0:g} m/s from sim time "
+                            f"{g.start_s:.6f} s, lasting {g.duration_s(u):.6f} s")
+        return response
+
+    def _bad_input(self, topic: str, value) -> None:
+        if topic not in self._bad_input_warned:   # once per topic
+            self.get_logger().warning(f"{topic}: ignored the non-finite value {value!r} "
+                                      f"(warned once)")
+            self._bad_input_warned.add(topic)
+
+    def _on_command(self, msg) -> None:
+        if not math.isfinite(msg.data):
+            return self._bad_input("pitch_command", msg.data)
+        self.plant.set_command(msg.data)
+        if self._awaiting_since is not None:
+            self._lockstep_wait_s += time.monotonic() - self._awaiting_since
+        self._awaiting_since = None
+
+    def _on_disturbance(self, msg) -> None:
+        if not math.isfinite(msg.data):
+            return self._bad_input("hinge_moment_disturbance", msg.data)
+        self.plant.set_disturbance(msg.data)
+
+    # -- lockstep (command_wait_s) -------------------------------------------------------------
+    def _lockstep_hold(self, now: float) -> bool:
+        """True while a lockstep reply (command_wait_s) is still awaited: skip this tick."""
+        wait = float(self.p["command_wait_s"])
+        if self._awaiting_since is None:
+            return False
+        if now - self._awaiting_since < wait:
+            return True
+        self._late_replies += 1   # timed out: go on with the held command
+        if self._late_replies == 1:
+            self.get_logger().warning(f"command_wait_s {wait:g}: no pitch_command reply within "
+                                      f"{wait:g} s; went on with the held command (warned once)")
+        self._lockstep_wait_s += now - self._awaiting_since
+        self._awaiting_since = None
+        return False
+
+    def _lockstep_controlled(self, now: float) -> bool:
+        """Lockstep with a pitch_command publisher on the graph (counted once a second)."""
+        if not self.plant.lockstep:
+            return False
+        count, when = self._controllers
+        if now - when > 1.0:   # a graph query, once a second
+            count = self.count_publishers(self.resolve_topic_name("pitch_command"))
+            self._controllers = (count, now)
+        return count > 0
+
+    # -- the clock -----------------------------------------------------------------------------
+    def _time_mode(self) -> str:
+        if self.p["publish_clock"]:
+            return "publish_clock"
+        return "use_sim_time" if self.get_parameter("use_sim_time").value else "node_clock"
+
+    def _clock_now_ns(self) -> int | None:
+        """The node clock's time [ns] for a new episode's anchor; None: no /clock yet."""
+        if self.p["publish_clock"]:
+            if self.clock_ns is None:       # the first episode starts at the system time
+                self.clock_ns = time.time_ns()
+            return self.clock_ns
+        now = self.get_clock().now().nanoseconds
+        if self.sim_time_active and now == 0:
+            return None
+        return now
+
+    def _switch_time_source(self, use_sim_time: bool) -> None:
+        """use_sim_time changed at runtime: the run goes on from its state; the samples not yet
+        published are stamped from the new clock's time on."""
+        self.sim_time_active = use_sim_time
+        self.plant.external = self.plant.pacer.external = use_sim_time
+        self._clock_wait_since = self._clock_warned_at = None
+        self.get_logger().info(f"use_sim_time {str(use_sim_time).lower()}: stamps follow "
+                               f"{'/clock' if use_sim_time else 'the system clock'} from now on")
+        if self.plant.stamps is None:
+            return
+        self.plant.stamps = None            # re-anchored at the next tick (once there is a clock)
+        self.plant.episode_event = "time_source"
+
+    def _wait_for_clock(self, now: float) -> None:
+        """use_sim_time without /clock: say so, again and again, instead of stalling silently."""
+        if self._clock_wait_since is None:
+            self._clock_wait_since = now
+        waited = now - self._clock_wait_since
+        if waited >= 2.0 and (self._clock_warned_at is None
+                              or now - self._clock_warned_at >= CLOCK_WARN_REPEAT_S):
+            self._clock_warned_at = now
+            n = self.count_publishers("/clock")
+            self.get_logger().warning(
+                f"use_sim_time is true but no /clock message has arrived for {waited:.1f} s "
+                f"({n} publisher(s) of /clock): the simulation waits for the clock")
+
+    # -- the graph -----------------------------------------------------------------------------
+    def _check_duplicate(self) -> None:
+        """Refuse to run beside a node of the same fully qualified name (their streams would
+        mix and one ``param set`` would change both)."""
+        me = (self.get_name(), self.get_namespace())
+        same = [nn for nn in self.get_node_names_and_namespaces() if nn == me]
+        if len(same) > 1:
+            raise DuplicateNodeError(
+                f"a node named {self.get_fully_qualified_name()} already runs on ROS_DOMAIN_ID "
+                f"{self.context.get_domain_id()}; start this one under another name or "
+                f"namespace (--ros-args -r __node:=<name> or -r __ns:=/<ns>)")
+
+    def _check_graph(self, now: float) -> None:
+        """A node of the same name just after start: refuse; another /clock publisher while
+        this node publishes /clock: warn."""
+        if now - self._t_start < 8.0:
+            try:
+                self._check_duplicate()
+            except DuplicateNodeError as exc:
+                self.get_logger().error(str(exc))
+                print(f"sim_node: error: {exc}", file=sys.stderr)
+                self.exit_code = 2
+                self.finished = True
+                return
+        if self.p["publish_clock"]:
+            infos = self.get_publishers_info_by_topic("/clock")
+            if len(infos) > self._clock_publishers_warned:
+                others = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                                 if (i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())})
+                self.get_logger().warning(
+                    f"another /clock publisher appeared ({', '.join(others) or 'unnamed'}) while "
+                    f"this node publishes /clock: subscribers with use_sim_time will see two "
+                    f"clocks, and time may jump back; keep publish_clock true on one node only")
+            self._clock_publishers_warned = max(len(infos), 1)
+
+    def close(self) -> None:
+        """Stop the loop, publish the samples integrated, let reliable subscribers take them,
+        then close the bag."""
+        if getattr(self, "_thread", None) is not None and self._thread.is_alive():
+            self._stop.set()
+            self._thread.join(5.0)
+        if getattr(self, "_worker", None) is not None:
+            self._worker.shutdown(wait=False, cancel_futures=True)
+        if getattr(self, "plant", None) is not None and self.plant.stamps is not None \
+                and not self.finished:
+            self._publish(self.plant.take(self.plant.published, flush=True))
+        if getattr(self, "out", None) is not None:
+            self.out.wait_for_acks(2.0)
+        if getattr(self, "recorder", None) is not None and not self.recorder.closed:
+            self.recorder.close()
+            self.get_logger().info(f"bag closed: {self.recorder.bag_dir}")
