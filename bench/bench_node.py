@@ -19,7 +19,15 @@
   a wall time by its ``reference_s`` (or multiply a factor by it), so runs on different or
   differently loaded machines compare.
 
-Run: ``.venv/bin/python bench/bench_node.py [--quick]`` (DDS on loopback, ROS_DOMAIN_ID from
+* ``four_fins`` (``--four-fins [SECONDS]``): four sim_node processes in namespaces fin1..fin4
+  at factor 1 with recording, for SECONDS (60) each, and a plain ``rclpy.spin`` sensor-QoS
+  subscriber (tests/ros/plain_subscriber.py) in its own process on every fin's root_pitch:
+  falling-behind episodes per fin and the fraction of root_pitch messages it took (issue 20:
+  0 episodes and >= 99 %).
+* ``changes`` (``--changes [SECONDS]``): one fin at factor 1 for SECONDS (60) with a ~/reset
+  and 10 parameter changes during it: falling-behind episodes (issue 20: 0).
+
+Run: ``.venv/bin/python bench/bench_node.py [--quick | --four-fins [S] | --changes [S]]`` (DDS on loopback, ROS_DOMAIN_ID from
 the environment, default 65; ``--quick``: start-up and factor 1 only).
 """
 
@@ -181,13 +189,101 @@ def reference_factor(airspeed: float, freeplay_deg: float, sim_s: float = 4.0) -
     return (done / 2000) / (time.perf_counter() - t0)
 
 
+REPO = Path(__file__).resolve().parents[1]
+PLAIN = REPO / "tests" / "ros" / "plain_subscriber.py"
+
+
+def _arg_seconds(flag: str, default: float) -> float:
+    i = sys.argv.index(flag)
+    try:
+        return float(sys.argv[i + 1])
+    except (IndexError, ValueError):
+        return default
+
+
+def _node_cmd(params: dict, *ros_args: str) -> list[str]:
+    cmd = [str(SIM_NODE), "--ros-args", *ros_args]
+    for k, v in params.items():
+        v = ("true" if v else "false") if isinstance(v, bool) else v
+        cmd += ["-p", f"{k}:={v}"]
+    return cmd
+
+
+def four_fins(seconds: float) -> dict:
+    """Four fins at factor 1 with recording, a plain sensor-QoS subscriber per fin."""
+    fins = ["fin1", "fin2", "fin3", "fin4"]
+    with tempfile.TemporaryDirectory() as tmp:
+        subs = {}
+        for ns in fins:   # the subscribers first: they see each run from its sample 0
+            subs[ns] = subprocess.Popen([sys.executable, str(PLAIN), str(Path(tmp) / f"{ns}.json"),
+                                         "sensor", f"/{ns}/root_pitch"], env=_env(), cwd=tmp,
+                                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for p in subs.values():
+            p.stdout.readline()   # "subscribed"
+        speeds = {"fin1": 130.0, "fin2": 135.0, "fin3": 138.0, "fin4": 139.0}
+        procs = {ns: subprocess.Popen(_node_cmd({"airspeed": speeds[ns], "duration_s": seconds,
+                                                 "record_dir": str(Path(tmp) / "runs")},
+                                                "-r", f"__ns:=/{ns}"),
+                                      env=_env(), cwd=tmp, stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, text=True) for ns in fins}
+        out = {ns: p.communicate(timeout=seconds * 10 + 300)[0] for ns, p in procs.items()}
+        time.sleep(1.0)
+        for p in subs.values():
+            p.send_signal(2)
+            p.wait(30)
+        result = {}
+        for ns in fins:
+            m = STATS.search(out[ns])
+            stats = json.loads(m.group(1)) if m else {}
+            got = json.loads((Path(tmp) / f"{ns}.json").read_text())[f"/{ns}/root_pitch"]
+            expected = int(round(stats.get("sim_s", 0.0) * 400))
+            result[ns] = {"behind_episodes": stats.get("behind_episodes"),
+                          "slipped_s": stats.get("slipped_s"),
+                          "cpu_fraction": stats.get("cpu_fraction"),
+                          "root_pitch_received": len(got), "root_pitch_sent": expected,
+                          "subscriber_fraction": len(got) / expected if expected else None}
+    result["seconds"] = seconds
+    return result
+
+
+def changes(seconds: float) -> dict:
+    """One fin at factor 1; a ~/reset and 10 parameter changes (ros2 CLI) during the run."""
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.Popen(_node_cmd({"duration_s": seconds, "record_dir": str(Path(tmp) / "runs")}),
+                                env=_env(), cwd=tmp, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        time.sleep(min(10.0, seconds / 4))
+        calls = [["ros2", "service", "call", "/sim_node/reset", "std_srvs/srv/Trigger"]]
+        for k in range(10):
+            calls.append(["ros2", "param", "set", "/sim_node", "airspeed", f"{128.0 + 0.5 * k:.1f}"])
+        for c in calls:
+            subprocess.run(c, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           timeout=60)
+            time.sleep(1.0)
+        out = proc.communicate(timeout=seconds * 10 + 300)[0]
+    m = STATS.search(out)
+    stats = json.loads(m.group(1)) if m else {}
+    return {"seconds": seconds, "behind_episodes": stats.get("behind_episodes"),
+            "slipped_s": stats.get("slipped_s"), "cpu_fraction": stats.get("cpu_fraction"),
+            "falling_behind_lines": out.count("falling behind")}
+
+
 def main() -> int:
     sys.path.insert(0, str(Path(__file__).parent))
     from _calibration import calibration
 
     cal = calibration()
     ref = cal["reference_s"]
-    result: dict = {"calibration": cal}
+    result: dict = {"calibration": cal, "load_average": os.getloadavg()}
+    if "--four-fins" in sys.argv or "--changes" in sys.argv:
+        if "--four-fins" in sys.argv:
+            result["four_fins"] = four_fins(_arg_seconds("--four-fins", 60.0))
+        if "--changes" in sys.argv:
+            result["changes"] = changes(_arg_seconds("--changes", 60.0))
+        result["calibration_after"] = calibration()
+        result["load_average_after"] = os.getloadavg()
+        print(json.dumps(result, indent=2))
+        return 0
     result["startup"] = st = startup()
     st["warm_per_reference"] = st["warm_s"] / ref
     st["cold_per_reference"] = st["cold_s"] / ref

@@ -223,8 +223,10 @@ class SimNode(NodeIO, Node):
         self._publish(self.plant.flush())
 
     # -- episodes ------------------------------------------------------------------------------
-    def _episode(self, event: str) -> None:
-        """A new run from the initial condition; its stamps start at the node clock's time."""
+    def _episode(self, event: str, **extra) -> None:
+        """A new run from the initial condition; its stamps start at the node clock's time.
+        extra: added to its run_events event (a restart names the changed parameters)."""
+        self._episode_extra = extra
         if self.started:
             self._flush()
         self.plant.start_episode(event)
@@ -241,7 +243,8 @@ class SimNode(NodeIO, Node):
             return False
         self.plant.warm()
         self.plant.anchor(self._clock_now_ns(), self.last_stamp_ns)
-        self._emit_event(self.plant.episode_event)
+        self._emit_event(self.plant.episode_event, **getattr(self, "_episode_extra", {}))
+        self._episode_extra = {}
         self._truth_sent = -math.inf
         self._send_truth()
         return True

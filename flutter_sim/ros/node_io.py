@@ -90,7 +90,7 @@ class NodeIO:
         if any(PARAMETERS[n].apply == "noise" for n in applied):
             self.out.make_templates(float(self.p["noise_std"]))
         if self.plant.restart_pending or halted:
-            return self._episode("restart")
+            return self._episode("restart", changed=applied)
         self._emit_event("parameters", changed=applied)
 
     # -- services and inputs -------------------------------------------------------------------
