@@ -417,13 +417,12 @@ class Plant:
         return self.take(due, cap=self._cap())
 
     def _cap(self) -> int | None:
-        """At most a couple of output samples per tick (a backlog after a stall leaves at up to
-        twice the rate, not in a burst that overflows subscribers' queues); above factor 1 the
-        cap grows with the wall time since the last take. None with an external clock."""
+        """At most twice the outputs due over the wall time since the last take (one tick
+        normally): a backlog after a stall leaves at up to twice the rate, not in a burst that
+        overflows subscribers' queues, and late ticks on a busy machine still keep up. None
+        with an external clock (it sets the pace)."""
         now = time.monotonic()
-        span = self.tick_period
-        if self.pacer.factor > 1.0:
-            span = max(span, now - self._last_take)
+        span = max(self.tick_period, min(now - self._last_take, 1.0))
         self._last_take = now
         if self.external:
             return None

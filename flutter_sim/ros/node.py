@@ -168,6 +168,8 @@ class SimNode(NodeIO, Node):
         plant = self.plant
         if plant.stamps is None and not self._anchor():
             return self._wait_for_clock(now)
+        if self.sim_time_active and self._watch_clock(now):
+            return
         if not plant.halted:
             self._advance(now)
         now = time.monotonic()

@@ -16,6 +16,8 @@ __all__ = ["NodeIO", "DuplicateNodeError", "CLOCK_WARN_REPEAT_S"]
 
 #: use_sim_time without /clock: the warning repeats at this period [s]
 CLOCK_WARN_REPEAT_S = 10.0
+#: use_sim_time mid-run: a /clock that has not moved for this long warns [s]
+CLOCK_SILENT_S = 2.0
 
 
 class DuplicateNodeError(RuntimeError):
@@ -185,12 +187,50 @@ class NodeIO:
         self.sim_time_active = use_sim_time
         self.plant.external = self.plant.pacer.external = use_sim_time
         self._clock_wait_since = self._clock_warned_at = None
+        self._clock_last = None
         self.get_logger().info(f"use_sim_time {str(use_sim_time).lower()}: stamps follow "
                                f"{'/clock' if use_sim_time else 'the system clock'} from now on")
         if self.plant.stamps is None:
             return
         self.plant.stamps = None            # re-anchored at the next tick (once there is a clock)
         self.plant.episode_event = "time_source"
+
+    def _watch_clock(self, now: float) -> bool:
+        """use_sim_time mid-run: a /clock silent for CLOCK_SILENT_S warns (log, /diagnostics,
+        run_events ``clock_silent``) and again every CLOCK_WARN_REPEAT_S; a backward jump
+        restarts the episode at the new time (run_events ``clock_jump``), as ROS handles a
+        jump back. True when the episode restarted (this tick is done)."""
+        t = self.get_clock().now().nanoseconds
+        last = getattr(self, "_clock_last", None)
+        if last is not None and 0 < t < last:
+            self.get_logger().warning(f"/clock jumped back from {last * 1e-9:.6f} s to "
+                                      f"{t * 1e-9:.6f} s: the episode restarts at the new time")
+            self._clock_last, self._clock_moved, self._clock_silent_at = t, now, None
+            self._flush()
+            self.last_stamp_ns, self.out.now_ns = -1, None   # the new episode's log times
+            self._episode("clock_jump", from_s=last * 1e-9, to_s=t * 1e-9)
+            return True
+        if t != last:
+            self._clock_last, self._clock_moved, self._clock_silent_at = t, now, None
+            return False
+        silent = now - self._clock_moved
+        if silent >= CLOCK_SILENT_S and (self._clock_silent_at is None
+                                         or now - self._clock_silent_at >= CLOCK_WARN_REPEAT_S):
+            self._clock_silent_at = now
+            text = (f"use_sim_time: /clock has not moved for {silent:.1f} s (at "
+                    f"{t * 1e-9:.6f} s, {self.count_publishers('/clock')} publisher(s)): the "
+                    f"simulation waits for the clock")
+            self.get_logger().warning(text)
+            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+            from flutter_sim.ros.status import stamped
+
+            st = DiagnosticStatus(level=DiagnosticStatus.WARN, message=text,
+                                  name=f"{self.get_fully_qualified_name()}: clock",
+                                  hardware_id="flutter_sim_fin")
+            self._send(self.out.diag, stamped(DiagnosticArray(status=[st]), self._now_ns()))
+            self._emit_event("clock_silent", silent_s=silent, clock_s=t * 1e-9)
+        return False
 
     def _wait_for_clock(self, now: float) -> None:
         """use_sim_time without /clock: say so, again and again, instead of stalling silently."""
