@@ -47,11 +47,13 @@ BLOCK_DEPTH = 200
 EVENTS_DEPTH = 20
 
 def sensor_qos() -> QoSProfile:
-    # reliable, so reliable readers (ros2 topic echo) get a sample re-sent after a lost
-    # packet, and best-effort readers (sensor-data QoS) are compatible too; transient local
-    # with a short history, so volatile and transient-local readers both match
+    # REP 2003 for sensor streams: the system-default profile, reliable + volatile, so that
+    # reliable readers (ros2 topic echo) get a lost packet re-sent and best-effort readers
+    # (sensor-data QoS) match too; volatile, so a late reader (``ros2 topic echo --once``,
+    # depth 10) is not handed a burst of old samples. The depth is the writer's resend
+    # history: 0.5 s at 400 Hz.
     return QoSProfile(depth=SENSOR_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 
 def block_qos() -> QoSProfile:
@@ -129,7 +131,7 @@ class Streams:
         everything published is recorded."""
         from flutter_sim.bag.recorder import qos_profile_dict
 
-        sensor = [qos_profile_dict(depth=SENSOR_DEPTH, transient_local=True)]
+        sensor = [qos_profile_dict(depth=SENSOR_DEPTH, transient_local=False)]
         recorder.add_topic(self.pitch.topic_name, m.JOINT_STATE,
                            m.message_definition(m.JOINT_STATE), sensor)
         for pub in self.imu.values():

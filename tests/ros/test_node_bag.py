@@ -338,7 +338,7 @@ def test_replay_republishes_with_timing(sigint_run):
     sources = []
     ros.node.create_subscription(JointState, "/root_pitch",
                                  lambda raw, info: sources.append(info["source_timestamp"]),
-                                 sensor_qos(transient_local=True), raw=True)
+                                 sensor_qos(), raw=True)
     rate = 2.0
     proc = subprocess.Popen([str(FLUTTER_SIM), "replay", str(sigint_run["bag"]), "--rate",
                              str(rate), "--topic", "/root_pitch", "--start-delay", "30",

@@ -35,12 +35,14 @@ def run(tmp_path_factory):
     got = {k: [] for k in ("pitch", "le", "te", "regime", "diag", "clock", "events", "fin2",
                            "block")}
     n = ros.node
-    # transient local: should discovery complete only after the first samples went out
-    # (0.05-2.5 s here), the node's 2 s history still hands them over
+    # the sample topics are volatile (REP 2003): the node starts its clock once these readers
+    # have matched; sample_block keeps a transient-local history, so a late match still
+    # gets its first blocks
+    sensor = sensor_qos()
     late = sensor_qos(transient_local=True)
-    n.create_subscription(JointState, "/root_pitch", got["pitch"].append, late, raw=True)
-    n.create_subscription(Imu, "/tip_accel/leading_edge", got["le"].append, late, raw=True)
-    n.create_subscription(Imu, "/tip_accel/trailing_edge", got["te"].append, late, raw=True)
+    n.create_subscription(JointState, "/root_pitch", got["pitch"].append, sensor, raw=True)
+    n.create_subscription(Imu, "/tip_accel/leading_edge", got["le"].append, sensor, raw=True)
+    n.create_subscription(Imu, "/tip_accel/trailing_edge", got["te"].append, sensor, raw=True)
     n.create_subscription(Float64MultiArray, "/sample_block", got["block"].append, late, raw=True)
     # a second /clock publisher while the node publishes /clock: the node must warn
     n.create_publisher(Clock, "/clock", 10)
