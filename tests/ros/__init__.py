@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -11,6 +12,8 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
+#: the node's "run stats: {json}" line at exit
+STATS_RE = re.compile(r"run stats: (\{.*\})")
 SIM_NODE = Path(sys.executable).parent / "sim_node"
 
 

@@ -68,3 +68,28 @@ def test_param_reload_is_a_no_op_and_a_set_is_one_restart(tmp_path):
     text = log_text(proc)
     assert text.count("pitch_command: ignored the non-finite value nan") == 1, text[-2000:]
     assert text.count("hinge_moment_disturbance: ignored the non-finite value inf") == 1, text[-2000:]
+
+
+def test_reset_keeps_the_whole_run_stats(tmp_path):
+    # factor 50 is beyond what the node can integrate (the Simulator alone: ~29x on this
+    # machine idle), so each episode falls behind once; the run stats printed at exit count
+    # both episodes' (on main ~/reset zeroed them: 1)
+    from std_srvs.srv import Trigger
+
+    from . import STATS_RE
+
+    ros = RosSide(DOMAIN)
+    proc = start_node(tmp_path, DOMAIN, {"record": False, "real_time_factor": 50.0})
+    try:
+        reset = ros.node.create_client(Trigger, "/sim_node/reset")
+        assert reset.wait_for_service(timeout_sec=60.0), log_text(proc)
+        assert ros.spin_until(lambda: "falling behind" in log_text(proc), 60.0, proc), log_text(proc)
+        assert ros.wait_future(reset.call_async(Trigger.Request()), 30.0).success
+        assert ros.spin_until(lambda: log_text(proc).count("falling behind") >= 2, 60.0, proc), \
+            log_text(proc)
+    finally:
+        code = stop_node(proc)
+        ros.close()
+    assert code == 0, log_text(proc)[-3000:]
+    stats = json.loads(STATS_RE.search(log_text(proc)).group(1))
+    assert stats["behind_episodes"] >= 2, stats
