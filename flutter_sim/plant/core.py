@@ -252,7 +252,6 @@ class Plant:
                            external=self.external)
         self.episode_event = event
         self.restart_pending = None
-        self.diverged_pending = False
         self._schedule = []
         self._last_take = time.monotonic()
 
@@ -347,7 +346,6 @@ class Plant:
         self.pacer.advanced(k)
         if block.diverged or k < len(block.time_s):
             self.halted = True
-            self.diverged_pending = True
         return k
 
     # -- the samples out -----------------------------------------------------------------------

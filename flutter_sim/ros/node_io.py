@@ -85,13 +85,12 @@ class NodeIO:
             self._switch_time_source(bool(sim_time[-1]))
         if not changed:
             return
-        halted = self.plant.halted
-        applied = self.plant.apply(changed)
-        if not applied and not halted:
+        applied = self.plant.apply(changed)   # a halted (diverged) run restarts on a change
+        if not applied:
             return
         if any(PARAMETERS[n].apply == "noise" for n in applied):
             self.out.make_templates(float(self.p["noise_std"]))
-        if self.plant.restart_pending or halted:
+        if self.plant.restart_pending:
             return self._episode("restart", changed=applied)
         self._emit_event("parameters", changed=applied)
 
