@@ -388,6 +388,9 @@ class Plant:
             now_ns = clock_now_ns()
             last = self.stamps.stamp(self.published - 1) if self.published else -1
             if now_ns is not None:
+                # the clock's time at now_wall, when the sample became due (a busy machine
+                # may have preempted this step since: stamps later than that would go out early)
+                now_ns -= int((time.monotonic() - now_wall) * 1e9)
                 self.stamps = StampBase(self.fs, max(now_ns, last + 10**9 // self.fs),
                                         self.published)
         lead = self.lead()
