@@ -96,8 +96,9 @@ class _Subscriber:
         rclpy.init(context=self.context, domain_id=DOMAIN)
         self.node = rclpy.create_node("bench_listener", context=self.context)
         # a shallow reader queue, so a subscriber that falls behind shows as lost samples
+        # (volatile: the sample topics are offered reliable + volatile, REP 2003)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                         durability=DurabilityPolicy.VOLATILE)
         self.count = 0
 
         def cb(_raw):
