@@ -248,25 +248,55 @@ def four_fins(seconds: float) -> dict:
 
 
 def changes(seconds: float) -> dict:
-    """One fin at factor 1; a ~/reset and 10 parameter changes (ros2 CLI) during the run."""
+    """One fin at factor 1; a ~/reset and 10 parameter changes (rclpy clients) during it."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    from std_srvs.srv import Trigger
+
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    node = rclpy.create_node("bench_changes", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def wait(future, timeout=30.0):
+        end = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        return future.result()
+
+    def spin(s):
+        end = time.monotonic() + s
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+
     with tempfile.TemporaryDirectory() as tmp:
         proc = subprocess.Popen(_node_cmd({"duration_s": seconds, "record_dir": str(Path(tmp) / "runs")}),
                                 env=_env(), cwd=tmp, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
-        time.sleep(min(10.0, seconds / 4))
-        calls = [["ros2", "service", "call", "/sim_node/reset", "std_srvs/srv/Trigger"]]
+        params = AsyncParameterClient(node, "sim_node")
+        params.wait_for_services(timeout_sec=120.0)
+        reset = node.create_client(Trigger, "/sim_node/reset")
+        reset.wait_for_service(timeout_sec=60.0)
+        spin(min(10.0, seconds / 4))
+        wait(reset.call_async(Trigger.Request()))
         for k in range(10):
-            calls.append(["ros2", "param", "set", "/sim_node", "airspeed", f"{128.0 + 0.5 * k:.1f}"])
-        for c in calls:
-            subprocess.run(c, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                           timeout=60)
-            time.sleep(1.0)
+            spin(2.0)
+            wait(params.set_parameters([Parameter("airspeed", Parameter.Type.DOUBLE, 128.0 + 0.5 * k)]))
         out = proc.communicate(timeout=seconds * 10 + 300)[0]
+    executor.shutdown()
+    node.destroy_node()
+    context.try_shutdown()
     m = STATS.search(out)
     stats = json.loads(m.group(1)) if m else {}
     return {"seconds": seconds, "behind_episodes": stats.get("behind_episodes"),
             "slipped_s": stats.get("slipped_s"), "cpu_fraction": stats.get("cpu_fraction"),
-            "falling_behind_lines": out.count("falling behind")}
+            "achieved_factor": stats.get("achieved_factor"),
+            "falling_behind_lines": out.count("falling behind"),
+            "parameter_events": out.count("parameters"), "reset": "reset" in out}
 
 
 def main() -> int:

@@ -274,6 +274,30 @@ class Plant:
         self.pacer.external = self.external
         self.pacer.start(time.monotonic(), self.published)
 
+    def rewarm(self, clock_now_ns=None) -> float:
+        """After a live change: integrate the next chunk now (the Simulator rebuilds its
+        propagators at the new condition on its first call: 50-250 ms on this machine), then
+        resume the clock from here, as an episode start does (warm, then anchor): the sim
+        pauses for the rebuild instead of falling behind. In wall pacing the samples not yet
+        sent are stamped from the clock's time now (clock_now_ns(); a sim clock of our own,
+        publish_clock, just pauses). Returns the pause [wall s] (0 when nothing was rebuilt
+        or the clock is external)."""
+        if self.halted or self.stamps is None or self.lockstep:
+            return 0.0
+        t0 = time.monotonic()
+        self.integrate(1)
+        paused = time.monotonic() - t0
+        if self.external or paused < 0.01:
+            return 0.0
+        now = time.monotonic()
+        self.pacer.anchor(now, self.published)
+        now_ns = clock_now_ns() if clock_now_ns is not None else None
+        if now_ns is not None and not self.p["publish_clock"]:
+            last = self.stamps.stamp(self.published - 1) if self.published else -1
+            self.stamps = StampBase(self.fs, max(now_ns, last + 10**9 // self.fs),
+                                    self.published)
+        return paused
+
     def lead(self) -> int:
         """Samples integrated ahead of the clock: the filter's half length plus one chunk;
         none in lockstep."""
