@@ -19,7 +19,7 @@ transient local), /diagnostics, /clock (publish_clock), inputs (sensor_msgs/Join
 ground_truth (diagnostic_msgs/DiagnosticArray, transient local). Subscriptions pitch_command,
 hinge_moment_disturbance (std_msgs/Float64). Services ~/reset, ~/fire_gust (std_srvs/Trigger).
 The sim clock starts once root_pitch and tip_accel/* have subscribers (plus 0.3 s for the
-match to settle) or after DISCOVERY_GRACE_S.
+match to settle), once some of them have had one for 0.5 s, or after DISCOVERY_GRACE_S.
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ class SimNode(NodeIO, Node):
         self.started = False
         self._episode("start")
         self._grace_end = time.monotonic() + DISCOVERY_GRACE_S
-        self._seen_subscribers = None
+        self._seen_subscribers = self._seen_any = None
         self.stats_wall0, self.stats_cpu0 = time.monotonic(), time.process_time()
         tick_hz = min(max(float(self.plant.publish_rate_hz), _TICK_HZ_MIN), _TICK_HZ_MAX)
         self.plant.tick_period = self._tick_period = 1.0 / tick_hz
@@ -156,11 +156,15 @@ class SimNode(NodeIO, Node):
             self._last_graph_check = now
             self._check_graph(now)
         if not self.started:
-            pubs = self.out.sample_publishers
-            if self._seen_subscribers is None and all(p.get_subscription_count() > 0 for p in pubs):
+            counts = [p.get_subscription_count() > 0 for p in self.out.sample_publishers]
+            if self._seen_subscribers is None and all(counts):
                 self._seen_subscribers = now
+            if self._seen_any is None and any(counts):
+                self._seen_any = now
             # the writer may see a reader before the reader has matched the writer: settle
-            ready = self._seen_subscribers is not None and now - self._seen_subscribers >= 0.3
+            # 0.3 s; a reader of some sample topics only (root_pitch alone): 0.5 s
+            ready = ((self._seen_subscribers is not None and now - self._seen_subscribers >= 0.3)
+                     or (self._seen_any is not None and now - self._seen_any >= 0.5))
             if now < self._grace_end and not ready:
                 return
             self.started = True
