@@ -113,6 +113,7 @@ class SimNode(NodeIO, Node):
         self._episode("start")
         self._grace_end = time.monotonic() + DISCOVERY_GRACE_S
         self._seen_subscribers = self._seen_any = None
+        self._rewarm_pending = False
         self.stats_wall0, self.stats_cpu0 = time.monotonic(), time.process_time()
         tick_hz = min(max(float(self.plant.publish_rate_hz), _TICK_HZ_MIN), _TICK_HZ_MAX)
         self.plant.tick_period = self._tick_period = 1.0 / tick_hz
@@ -174,6 +175,13 @@ class SimNode(NodeIO, Node):
             return self._wait_for_clock(now)
         if self.sim_time_active and self._watch_clock(now):
             return
+        if self._rewarm_pending:
+            self._rewarm_pending = False
+            paused = plant.rewarm(self._clock_now_ns)
+            if paused:
+                self.get_logger().info(f"new condition warmed in {paused:.3f} s (the sim paused "
+                                       f"for it; the stamps go on from the clock)")
+            now = time.monotonic()
         if not plant.halted:
             self._advance(now)
         now = time.monotonic()

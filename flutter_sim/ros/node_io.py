@@ -92,13 +92,12 @@ class NodeIO:
             self.out.make_templates(float(self.p["noise_std"]))
         if self.plant.restart_pending:
             return self._episode("restart", changed=applied)
-        extra = {}
         if any(PARAMETERS[n].apply in ("live", "excite", "gust") for n in applied):
-            # warm the new condition before the clock goes on (a pause, not falling behind)
-            paused = self.plant.rewarm(self._clock_now_ns)
-            if paused:
-                extra["paused_s"] = paused
-        self._emit_event("parameters", changed=applied, **extra)
+            # the next tick warms the new condition before the clock goes on (a pause, not
+            # falling behind); not here, so that the parameters of one call (rclpy calls this
+            # once per parameter) all apply at the same sample
+            self._rewarm_pending = True
+        self._emit_event("parameters", changed=applied)
 
     # -- services and inputs -------------------------------------------------------------------
     def _on_reset(self, request, response):
