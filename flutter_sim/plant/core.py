@@ -36,10 +36,8 @@ import numpy as np
 from flutter_sim.plant.outputs import INPUT_COLUMNS, Due, OutputQueue, sensor_channels
 from flutter_sim.plant.pacing import MAX_BATCH_SAMPLES, Pacer, StampBase
 
-__all__ = ["Plant", "AMPLITUDE_BOUND_RAD", "sensor_channels"]
+__all__ = ["Plant", "sensor_channels"]
 
-#: the Simulator stops an episode when |alpha| reaches this (divergent flutter) [rad]
-AMPLITUDE_BOUND_RAD = math.radians(10.0)
 #: integrate this far ahead of the clock, beyond the filter's half length [wall s]
 _LEAD_S = 0.01
 #: window of the live regime monitor [s]
@@ -157,8 +155,9 @@ class Plant:
             self._apply_condition()
             self.sim.set_nonlinearity(self._nonlinearity())
             self.sim.set_damping(float(self.p["modal_damping_ratio"]))
-            self.monitor.set_freeplay(math.radians(self.p["freeplay_deg"]))
+            self.sim.amplitude_bound_rad = self.amplitude_bound_rad()
             self.monitor.mark_change()
+            self._monitor_condition()
         if "excite" in kinds:
             self.sim.set_excitation(excitation_from(self.p, self.sim.time_s))
         if "gust" in kinds:
@@ -238,13 +237,14 @@ class Plant:
                              sample_rate_hz=self.fs,
                              initial_pitch_rad=math.radians(self.p["initial_pitch_deg"]),
                              structural_damping=float(self.p["modal_damping_ratio"]),
-                             amplitude_bound_rad=AMPLITUDE_BOUND_RAD,
+                             amplitude_bound_rad=self.amplitude_bound_rad(),
                              actuator=actuator_from(self.p))
         self.sim.set_excitation(excitation_from(self.p, 0.0))
         self._driven = False
         self._apply_turbulence()
         self.monitor = RegimeMonitor(self.fs, window_s=MONITOR_WINDOW_S,
                                      freeplay_rad=math.radians(self.p["freeplay_deg"]))
+        self._monitor_condition()
         self.pending_pitch: list[np.ndarray] = []
         self.halted = False
         self.regime = None
@@ -480,12 +480,33 @@ class Plant:
         place RegimeMonitor is called). Returns (estimate or None, regime changed)."""
         block = np.concatenate(self.pending_pitch) if self.pending_pitch else np.zeros(0)
         self.pending_pitch = []
+        self.monitor.set_forced(self.forced)   # a fired gust or a command drives it from now on
         est = self.monitor.update(block, diverged=diverged)
         if est is None:
             return None, False
         changed = est.regime != self.regime
         self.regime = est.regime
         return est, changed
+
+    def amplitude_bound_rad(self) -> float:
+        """|alpha| past which the run has escaped: the one bound of simulate, the sweep and the
+        node (analysis.regimes.divergence_bound_rad: 50 x max(alpha0, s))."""
+        from flutter_sim.analysis.regimes import divergence_bound_rad
+
+        return divergence_bound_rad(math.radians(self.p["initial_pitch_deg"]),
+                                    math.radians(self.p["freeplay_deg"]))
+
+    def _monitor_condition(self) -> None:
+        """Tell the live monitor what the model says about the condition (linear hinge, outer
+        region's growth rate: < 0 below U_f) and whether inputs drive the run."""
+        from flutter_sim.analysis.conditions import outer_region_growth_rate
+
+        s = math.radians(self.p["freeplay_deg"])
+        self.monitor.set_freeplay(s)
+        self.monitor.set_condition(linear=(s == 0.0), outer_growth_1_s=outer_region_growth_rate(
+            self.model, float(self.p["airspeed"]), float(self.p["air_density"]),
+            float(self.p["modal_damping_ratio"])))
+        self.monitor.set_forced(self.forced)
 
     def truth_key(self) -> tuple:
         c = self.sim.condition

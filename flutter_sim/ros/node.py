@@ -39,13 +39,13 @@ from rcl_interfaces.msg import SetParametersResult
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from flutter_sim.plant import AMPLITUDE_BOUND_RAD, Plant
+from flutter_sim.plant import Plant
 from flutter_sim.ros import status
 from flutter_sim.ros.node_io import DuplicateNodeError, NodeIO
 from flutter_sim.ros.parameters import PARAMETERS, coerce, descriptor, validate, validate_together
 from flutter_sim.ros.publishing import Streams
 
-__all__ = ["SimNode", "main", "AMPLITUDE_BOUND_RAD", "DuplicateNodeError"]
+__all__ = ["SimNode", "main", "DuplicateNodeError"]
 
 _TICK_HZ_MIN, _TICK_HZ_MAX = 200.0, 1000.0   # one output sample per tick, within these [Hz]
 CLOCK_WAIT_WARN_S = 2.0   # use_sim_time: warn when no /clock came for this long, and every 10 s
@@ -267,7 +267,7 @@ class SimNode(NodeIO, Node):
         self._classify(diverged=True)
         self.get_logger().error(
             f"divergent flutter at {self.p['airspeed']:g} m/s (|alpha| reached "
-            f"{math.degrees(AMPLITUDE_BOUND_RAD):g} deg): integration stopped; reset or change a "
+            f"{math.degrees(self.plant.sim.amplitude_bound_rad):g} deg): integration stopped; reset or change a "
             f"parameter to resume")
         self._emit_event("diverged")
 

@@ -10,7 +10,8 @@ from flutter_sim.analysis.regimes import REGIMES
 
 __all__ = ["regime_array", "truth_array", "stamped"]
 
-_LEVELS = {"damped": DiagnosticStatus.OK, "lco": DiagnosticStatus.WARN,
+_LEVELS = {"damped": DiagnosticStatus.OK, "forced": DiagnosticStatus.OK,
+           "lco": DiagnosticStatus.WARN, "quasi_periodic": DiagnosticStatus.WARN,
            "chaotic": DiagnosticStatus.WARN, "divergent": DiagnosticStatus.ERROR}
 
 
@@ -20,10 +21,15 @@ def stamped(arr: DiagnosticArray, ns: int) -> DiagnosticArray:
 
 
 def regime_array(name: str, est, values: dict, extra_status: list, ns: int) -> DiagnosticArray:
-    """``<node>: regime`` at OK damped, WARN lco/chaotic, ERROR divergent, with ``values``
+    """``<node>: regime`` at OK damped/forced, WARN lco/quasi_periodic/chaotic, ERROR divergent, with ``values``
     (numbers as %.9g) and the failed-recording statuses (``extra_status``) after it."""
     words = {"window_regime": REGIMES[int(est.statistics.get("window_regime",
-                                                              REGIMES.index(est.regime)))]}
+                                                              REGIMES.index(est.regime)))],
+             # the live call converges to the settled one (analysis.regimes.classify_record)
+             "settled": "true" if est.settled else "false",
+             "settled_regime": est.settled_regime or "",
+             "forced": "true" if est.forced else "false",
+             "unforced_regime": est.unforced_regime or ""}
     status = DiagnosticStatus(level=_LEVELS.get(est.regime, DiagnosticStatus.STALE),
                               name=f"{name}: regime", message=est.regime,
                               hardware_id="flutter_sim_fin",
