@@ -18,6 +18,10 @@ w_g'' = w_c^2 (w0/2 on - w_g)):
   of g from rest gives y = (w0/2)(1 - cos w_c (t - t0)), and its step back at t0 + 2H/U leaves
   y = y' = 0: the whole gust, with both switching times honoured exactly by the simulator.
 
+At U = 0 nothing is convected past the fin (Taylor's frozen field): the same states are
+appended, frozen (zero rows), with no force (q = 0) and no input driving them, so a change of
+airspeed to or from 0 keeps the state vector and carries it over.
+
 States appended, in order: the turbulence filter's (when on), 'gust_y_m_s', 'gust_dy_m_s2',
 'gust_lag_1' .. 'gust_lag_M'. Inputs appended: 'gust_noise', 'gust_1cos_m_s'.
 """
@@ -48,17 +52,27 @@ class GustAugmentation:
     band_limit_hz: float = gusts.DEFAULT_BAND_LIMIT_HZ
 
     def generator(self, airspeed_m_s: float):
-        """The turbulence GustGenerator at this airspeed, or None."""
+        """The turbulence GustGenerator at this airspeed (> 0), or None."""
         if self.turbulence is None:
             return None
         model, sigma, length = self.turbulence
         return gusts.turbulence_generator(model, sigma, length, airspeed_m_s, self.band_limit_hz)
 
+    def _frozen(self, plant):
+        """The augmentation at U = 0: the same states and inputs, all frozen, no force."""
+        nt = 0 if self.turbulence is None else self.generator(1.0).n_states   # U-independent
+        m = np.asarray(self.gust_rfa.lags).size
+        plant = plant.with_inputs((GUST_NOISE, GUST_1COS))
+        k = nt + 2 + m
+        names = tuple(f"gust_filter_{i}" for i in range(nt)) + (
+            "gust_y_m_s", "gust_dy_m_s2") + tuple(f"gust_lag_{i + 1}" for i in range(m))
+        return plant.with_states(names, np.zeros((k, k)))
+
     def augment(self, plant):
         ss = plant.base
         u_inf = float(ss.airspeed_m_s)
         if not u_inf > 0.0:
-            raise ValueError("a gust input needs an airspeed > 0")
+            return self._frozen(plant)
         fit = self.gust_rfa
         d = np.asarray(fit.coefficients, dtype=float)           # (3 + M, N)
         lags = np.asarray(fit.lags, dtype=float)
@@ -115,6 +129,8 @@ class GustAugmentation:
         """(n_states,) the row of w_g [m/s] (turbulence plus 1-cosine) on the plant's states."""
         row = np.zeros(plant.n_states)
         row[plant.state_index("gust_y_m_s")] = 1.0
+        if not float(plant.base.airspeed_m_s) > 0.0:
+            return row          # no turbulence convected at U = 0 (frozen filter states)
         gen = self.generator(float(plant.base.airspeed_m_s))
         if gen is not None:
             i0 = plant.state_index("gust_filter_0")

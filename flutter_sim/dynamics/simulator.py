@@ -4,9 +4,17 @@ A Simulator holds the state x = [v, u, z] of Eq. (18) and advances it by blocks 
 fixed output rate. Airspeed, density, damping and the hinge law can change between blocks
 without touching the state (a wind-tunnel speed change: the aero lag states carry over).
 Samples of a block are at t, t + h, ..., t + (n-1) h where t is the time before the call; the
-state then moves to t + n h. On divergence (|alpha| above the bound, or a non-finite state)
-the block ends before the offending sample, ``diverged`` is True, and the simulator stays
-stopped (empty blocks) until ``reset``.
+state then moves to t + n h. On divergence (|alpha| above the bound) the block ends before the
+offending sample, ``diverged`` is True, and the simulator stays stopped (empty blocks) until
+``reset``. A *numerical fault* (the state or an output not finite: an overflow, which bounded
+inputs never cause) is not divergence: the block ends with the last finite sample,
+``numerical_fault`` is True (``diverged`` False), ``Simulator.fault`` says what, and the
+simulator stays stopped likewise. No block ever holds a non-finite sample.
+
+Input bounds (dynamics/input_bounds.py, ``Simulator.input_bounds``): the held command and hinge
+disturbance are clamped to what the model takes (the setters return the value applied, so a
+caller can warn), per-sample arrays likewise; a refused setter call leaves the simulator as it
+was.
 
 Inputs (all zero-order holds at the sample rate: the value of sample i is held over
 [t_i, t_i + h)): the actuator command delta_c (``set_command``, with an ``actuator``), plus the
@@ -43,6 +51,7 @@ from flutter_sim.dynamics.augment import HingeDisturbance, plant_state_space
 from flutter_sim.dynamics.exact import ExactIntegrator
 from flutter_sim.dynamics.gust_input import GUST_1COS, GUST_NOISE, GustAugmentation
 from flutter_sim.dynamics.gusts import TURBULENCE_MODELS, OneMinusCosineGust, noise_stream
+from flutter_sim.dynamics.input_bounds import input_bounds
 from flutter_sim.dynamics.nonlinearity import Freeplay, Linear
 from flutter_sim.dynamics.reference import integrate_reference
 from flutter_sim.dynamics.statespace import aeroelastic_state_space
@@ -94,7 +103,8 @@ class SampleBlock:
     Inputs per sample (each (n,)): command_rad, the held actuator command delta_c after the
     limits (0 without an actuator); actuator_rad, the actuator position delta; disturbance_nm,
     the held hinge-moment disturbance; airspeed_m_s, the airspeed integrated over the sample;
-    gust_m_s, the vertical gust velocity w_g at the gust reference point (0 without gusts)."""
+    gust_m_s, the vertical gust velocity w_g at the gust reference point (0 without gusts).
+    numerical_fault: the run stopped on a non-finite state or output (not divergence)."""
 
     time_s: np.ndarray
     pitch_rad: np.ndarray
@@ -107,6 +117,7 @@ class SampleBlock:
     disturbance_nm: np.ndarray = field(default_factory=lambda: np.zeros(0))
     airspeed_m_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     gust_m_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    numerical_fault: bool = False
 
     def __len__(self) -> int:
         return int(self.time_s.shape[0])
@@ -156,6 +167,8 @@ class Simulator:
             raise ValueError("the reference integrator takes no inputs: use integrator='exact' "
                              "with an actuator")
         self.actuator = actuator
+        self.input_bounds = input_bounds(model, bound)
+        self.fault = ""                # what stopped the run on a numerical fault, else ""
         self._augs = ((actuator,) if actuator is not None else ()) + (HingeDisturbance(),)
         self._gust = None              # GustAugmentation once turbulence or a gust is asked for
         self._gusts: list = []         # pending/active 1-cosine gusts, by start time
@@ -202,22 +215,28 @@ class Simulator:
         self._ramp_m_s2 = 0.0
 
     # -- inputs ----------------------------------------------------------------------------
-    def set_command(self, delta_c_rad: float) -> None:
-        """Actuator command delta_c [rad], held from the next sample (needs an actuator)."""
+    def set_command(self, delta_c_rad: float) -> float:
+        """Actuator command delta_c [rad], held from the next sample (needs an actuator);
+        clamped to +-input_bounds.pitch_command_rad. Returns the command applied."""
         if self.actuator is None:
             raise ValueError("set_command needs an actuator (Simulator(..., actuator=Actuator()))")
         v = float(delta_c_rad)
         if not math.isfinite(v):
             raise ValueError(f"delta_c_rad={delta_c_rad!r} must be finite")
+        v, _ = self.input_bounds.clamp("pitch_command", v)
         self._command = v
         self._command_time_s = self.time_s
+        return v
 
-    def set_hinge_disturbance(self, moment_nm: float) -> None:
-        """Hinge-moment disturbance M_d [N m] (positive nose up), held from the next sample."""
+    def set_hinge_disturbance(self, moment_nm: float) -> float:
+        """Hinge-moment disturbance M_d [N m] (positive nose up), held from the next sample;
+        clamped to +-input_bounds.hinge_moment_nm. Returns the moment applied."""
         v = float(moment_nm)
         if not math.isfinite(v):
             raise ValueError(f"moment_nm={moment_nm!r} must be finite")
+        v, _ = self.input_bounds.clamp("hinge_moment_disturbance", v)
         self._disturbance = v
+        return v
 
     def set_excitation(self, excitation) -> None:
         """An excitation (dynamics/excitation.py) added to the command at the sample times
@@ -261,9 +280,14 @@ class Simulator:
                              "system.build_aeroelastic_model")
         if self.integrator != "exact":
             raise ValueError("gusts need the exact integrator (integrator='exact')")
-        old_plant, old_x = self.plant, getattr(self, "_x", None)
+        old_plant, old_x, old_gust = self.plant, getattr(self, "_x", None), self._gust
         self._gust = gust
-        self._rebuild()
+        try:
+            self._rebuild()
+        except Exception:     # refused: the simulator stays exactly as it was
+            self._gust = old_gust
+            self._rebuild()
+            raise
         if old_x is None:
             return
         x = np.zeros(self.plant.n_states)
@@ -309,6 +333,9 @@ class Simulator:
         if t0 < self.time_s:
             raise ValueError(f"start_s={start_s!r} is before the current time {self.time_s}")
         u = float(self._condition.airspeed_m_s)
+        if not u > 0.0:
+            raise ValueError(f"a 1-cosine gust needs an airspeed > 0 (it is convected at U; "
+                             f"the airspeed is {u:g} m/s)")
         for old in self._gusts:
             if old.start_s + old.duration_s(u) > t0 and t0 + g.duration_s(u) > old.start_s:
                 raise ValueError(f"a 1-cosine gust is still pending or running until "
@@ -319,13 +346,18 @@ class Simulator:
         self._gusts.append(g)
         return g
 
+    @staticmethod
+    def _gust_duration(g, u: float) -> float:
+        """2H/U [s]; at U = 0 the gust is not convected: it lasts (frozen) until U > 0."""
+        return g.duration_s(u) if u > 0.0 else math.inf
+
     def _gust_events(self, t_from: float, t_to: float):
         """[(time, held value of 'gust_1cos_m_s' from then on)] inside [t_from, t_to)."""
         u = float(self._condition.airspeed_m_s)
         out = []
         for g in self._gusts:
             for te, val in ((g.start_s, 0.5 * g.amplitude_m_s),
-                            (g.start_s + g.duration_s(u), 0.0)):
+                            (g.start_s + self._gust_duration(g, u), 0.0)):
                 if t_from <= te < t_to:
                     out.append((te, val))
         return sorted(out)
@@ -334,7 +366,7 @@ class Simulator:
         """The held 1-cosine input at time t (w0/2 inside a gust, else 0)."""
         u = float(self._condition.airspeed_m_s)
         for g in self._gusts:
-            if g.start_s <= t < g.start_s + g.duration_s(u):
+            if g.start_s <= t < g.start_s + self._gust_duration(g, u):
                 return 0.5 * g.amplitude_m_s
         return 0.0
 
@@ -427,6 +459,12 @@ class Simulator:
 
     @property
     def diverged(self) -> bool:
+        """The amplitude bound stopped the run (not a numerical fault)."""
+        return self._diverged and not self.fault
+
+    @property
+    def stopped(self) -> bool:
+        """Divergence or a numerical fault stopped the run (empty blocks until reset)."""
         return self._diverged
 
     def reset(self, initial_pitch_rad: float = 0.0) -> None:
@@ -456,6 +494,7 @@ class Simulator:
         self._x = x
         self._step_count = int(round(float(time_s) / self.sample_period_s))
         self._diverged = False
+        self.fault = ""
         self._region = None
 
     # -- stepping --------------------------------------------------------------------------
@@ -587,6 +626,8 @@ class Simulator:
                 if x.size > nb:   # appended states at rest and no input: they stay at rest
                     after = np.hstack([after, np.zeros((after.shape[0], x.size - nb))])
             self._region = run.region
+            if run.diverged:
+                self._classify_stop(prop, with_inputs, x, after, u, run.region)
             return after, run.diverged
         if u is not None and np.any(u != 0.0):
             raise ValueError("the reference integrator takes no inputs (use integrator='exact')")
@@ -594,11 +635,33 @@ class Simulator:
         times = h * np.arange(start + 1, start + n + 1)
         ref = integrate_reference(self.ss, self._nonlinearity, x, start * h, times, bound)
         after, diverged = ref.states, ref.diverged
-        keep = np.isfinite(after).all(axis=1) & (np.abs(after @ self.ss.pitch_output) <= bound)
+        finite = np.isfinite(after).all(axis=1)
+        keep = finite & (np.abs(after @ self.ss.pitch_output) <= bound)
         if not keep.all():
-            after = after[: int(np.argmin(keep))]
+            first = int(np.argmin(keep))
+            if not finite[first]:
+                self.fault = f"non-finite state at t = {times[first]:.6g} s (reference integrator)"
+            after = after[:first]
             diverged = True
         return after, diverged
+
+    def _classify_stop(self, prop, with_inputs, x, after, u, region) -> None:
+        """The exact run stopped: divergence (the next state is finite, |alpha| past the bound)
+        or a numerical fault (the next state is not finite: an overflow). One more step from
+        the last finite state with no bound tells them apart (only on this rare path)."""
+        k = after.shape[0]
+        last = after[k - 1] if k else x
+        nb = self.ss.n_states
+        with np.errstate(all="ignore"):
+            if with_inputs:
+                j = min(k, u.shape[0] - 1)
+                probe = prop.run(np.concatenate([last, u[j]]), 1, math.inf, region=region,
+                                 inputs=u[j:j + 1])
+            else:
+                probe = prop.run(last[:nb], 1, math.inf, region=region)
+        if probe.diverged or not np.isfinite(probe.states).all():
+            self.fault = (f"non-finite state after t = {(self._step_count + k) * self.sample_period_s:.6g} s "
+                          f"(overflow; max |state| before it {float(np.abs(last).max()):.3g})")
 
     def _input_sequence(self, n, t, command, disturbance) -> np.ndarray:
         """(n, n_u) held inputs in the plant's order, the command after the limits; None when
@@ -615,6 +678,7 @@ class Simulator:
             if d.shape != (n,) or not np.isfinite(d).all():
                 raise ValueError(f"disturbance must be {n} finite values [N m], got shape "
                                  f"{d.shape}")
+            d = np.clip(d, *self.input_bounds.limits("hinge_moment_disturbance"))
         else:
             d = np.full(n, self._disturbance)
         u[:, plant.input_index("hinge_disturbance_nm")] = d
@@ -633,6 +697,7 @@ class Simulator:
             c = np.asarray(command, dtype=float).reshape(-1)
             if c.shape != (n,) or not np.isfinite(c).all():
                 raise ValueError(f"command must be {n} finite values [rad], got shape {c.shape}")
+            c = np.clip(c, *self.input_bounds.limits("pitch_command"))
             self._command, self._command_time_s = float(c[-1]), float(t[-1])
         else:
             c = np.full(n, self._command)
@@ -667,6 +732,11 @@ class Simulator:
         return speeds
 
     def _block(self, states: np.ndarray, start: int, diverged: bool, u, speeds) -> SampleBlock:
+        # an overflow in the outputs is checked (and is a numerical fault), not warned about
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._block_checked(states, start, diverged, u, speeds)
+
+    def _block_checked(self, states, start, diverged, u, speeds) -> SampleBlock:
         plant = self.plant
         m = states.shape[0]
         if u is None:
@@ -696,12 +766,33 @@ class Simulator:
             delta = states[:, plant.state_index("actuator_rad")].copy()
         else:
             cmd, delta = np.zeros(m), np.zeros(m)
+        gust = states @ self._gust_row
+        dist = u[:, plant.input_index("hinge_disturbance_nm")].copy()
+        speeds = np.asarray(speeds, dtype=float).copy()
+        cols = [alpha, rate, f, cmd, delta, dist, speeds, gust]
+        for sb in sensors.values():
+            cols += [sb.displacement_m, sb.normal_accel_m_s2, sb.rate_x_rad_s, sb.rate_y_rad_s]
+        finite = np.ones(m, dtype=bool)
+        for c in cols:
+            finite &= np.isfinite(c)
+        if not finite.all():
+            # an overflow in an output (the state was still finite): a numerical fault; only
+            # the finite samples go out
+            k = int(np.argmin(finite))
+            self.fault = self.fault or (f"non-finite output at t = {t[k]:.6g} s (overflow; "
+                                        f"max |state| {float(np.abs(states[k]).max()):.3g})")
+            self._diverged = True
+            self._step_count = start + k
+            t, alpha, rate, f, cmd, delta, dist, speeds, gust = (
+                c[:k] for c in (t, alpha, rate, f, cmd, delta, dist, speeds, gust))
+            sensors = {name: SensorBlock(*(getattr(sb, fld)[:k] for fld in (
+                "displacement_m", "normal_accel_m_s2", "rate_x_rad_s", "rate_y_rad_s")))
+                for name, sb in sensors.items()}
+        fault = bool(self.fault)
         return SampleBlock(time_s=t, pitch_rad=alpha, pitch_rate_rad_s=rate, hinge_moment_nm=f,
-                           sensors=sensors, diverged=bool(diverged), command_rad=cmd,
-                           actuator_rad=delta,
-                           disturbance_nm=u[:, plant.input_index("hinge_disturbance_nm")].copy(),
-                           airspeed_m_s=np.asarray(speeds, dtype=float).copy(),
-                           gust_m_s=states @ self._gust_row)
+                           sensors=sensors, diverged=bool(diverged or self._diverged) and not fault,
+                           command_rad=cmd, actuator_rad=delta, disturbance_nm=dist,
+                           airspeed_m_s=speeds, gust_m_s=gust, numerical_fault=fault)
 
 
 def simulate(model, condition: FlightCondition, nonlinearity=None, duration_s: float = 1.0,
