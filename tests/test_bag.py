@@ -477,3 +477,38 @@ def test_file_size_limit_stops_recording_and_leaves_a_valid_bag(tmp_path, foxglo
     result = _json.loads(proc.stdout)
     assert result["errno"] == 27 and "File too large" in result["error"]   # EFBIG
     _check_cut_bag(tmp_path / "bag", result, foxglove)
+
+
+@pytest.mark.parametrize("size_kb", [224, 232, 240, 248, 256, 264, 272, 280])
+def test_full_disk_yaml_matches_the_file_exactly(tmp_path, size_kb):
+    """Issue 17: wherever the disk fills -- in a chunk's write or in the metadata.yaml write
+    right after it -- and after close(), metadata.yaml counts exactly the messages the file
+    holds, which equal the summary statistics and what rosbags (which trusts the yaml)
+    decodes. On main the yaml could lag the file by one flush (3491 vs 3898 messages in the
+    node), and rosbags then decoded one chunk less than the statistics counted."""
+    import json as _json
+    import subprocess
+    import sys
+
+    import small_fs
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    reason = small_fs.available()
+    if reason:
+        pytest.skip(f"no small filesystem here ({reason})")
+    mnt, out = tmp_path / "mnt", tmp_path / "out"
+    proc = subprocess.run(small_fs.command(mnt, size_kb, out, [sys.executable, "-c", _FILL,
+                                                               str(mnt / "bag")]),
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    result = _json.loads(proc.stdout)
+    bag = out / "bag"
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        stats = make_reader(f).get_summary().statistics.message_count
+    with AnyReader([bag]) as reader:
+        decoded = sum(1 for c, _t, _ in reader.messages() if c.topic == "/root_pitch")
+    assert info["message_count"] == stats == decoded == result["in_file"], (
+        result["error"], info["message_count"], stats, decoded, result["in_file"])
+    assert info["topics_with_message_count"][0]["message_count"] == stats

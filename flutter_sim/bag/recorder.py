@@ -448,9 +448,32 @@ class BagRecorder:
             + struct.pack("<Q", len(index_bytes)) + _str(self.compression)
             + struct.pack("<QQ", len(data), len(raw)))
         self._chunk = _ChunkState()
+        before = self._snapshot()
         if self._append(chunk_rec + index_bytes, chunk_index=chunk_index, chunk_counts=ch.counts,
                         chunk_span=(ch.start, ch.end)):
-            self._write_metadata_yaml()  # right after the file: it lags by one flush at most
+            # right after the file: it lags by one flush at most. When the yaml cannot be
+            # written (the disk filled between the two), the chunk is taken back out of the
+            # MCAP, so that metadata.yaml and the file agree (issue 17: the yaml said 3491
+            # messages, the file held 3898, and readers that trust the yaml decoded one chunk
+            # less than the summary statistics counted)
+            self._write_metadata_yaml(rollback=before)
+
+    def _snapshot(self) -> tuple:
+        """What ``_rollback`` needs to put the file back to its last flush."""
+        return (self._pos, self._tail, list(self._chunk_indexes), list(self._metadata_indexes),
+                {t.name: t.flushed for t in self._topics.values()}, self._flushed_start_ns,
+                self._flushed_end_ns)
+
+    def _rollback(self, snap: tuple) -> None:
+        """Cut the file back to the flush of ``snap`` (its tail back at its end)."""
+        pos, tail, chunks, metas, flushed, start, end = snap
+        self._pwrite_all(tail, pos)
+        os.ftruncate(self._fd, pos + len(tail))
+        self._pos, self._tail = pos, tail
+        self._chunk_indexes, self._metadata_indexes = chunks, metas
+        for t in self._topics.values():
+            t.flushed = flushed.get(t.name, 0)
+        self._flushed_start_ns, self._flushed_end_ns = start, end
 
     # -- closing -----------------------------------------------------------------------------
     def close(self) -> None:
@@ -465,6 +488,9 @@ class BagRecorder:
             self.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(self._bag_info()),
                                           "ROS_DISTRO": self.ros_distro})
         if self.failed is not None:
+            # the file ends in the tail of its last complete flush: say so in the yaml too
+            # (it already does unless that flush's yaml write was the one that failed)
+            self._write_metadata_yaml(after_failure=True)
             return
         try:
             os.ftruncate(self._fd, self._pos + len(self._tail))
@@ -476,18 +502,47 @@ class BagRecorder:
         self._closed = True
         self._write_metadata_yaml()
 
-    def _write_metadata_yaml(self) -> None:
-        if self.failed is not None:
+    def _write_yaml_in_place(self, text: str) -> None:
+        """Overwrite metadata.yaml in its own blocks (no new inode: works on a full disk when
+        the text is not much longer; not atomic, so only the fallback)."""
+        target = self.bag_dir / "metadata.yaml"
+        with open(target, "r+b") as f:
+            f.write(text.encode())
+            f.truncate()
+            f.flush()
+            os.fsync(f.fileno())
+
+    def _write_metadata_yaml(self, rollback: tuple | None = None,
+                             after_failure: bool = False) -> None:
+        """metadata.yaml of what the file holds, atomically (a temp file renamed over it).
+        On a full disk: rewritten in place; if that fails too, ``rollback`` (a ``_snapshot``)
+        takes the last flush back out of the MCAP so the old yaml matches it, and the
+        recorder stops. ``after_failure``: the recorder has stopped; make the yaml match the
+        file if it can, silently (the failure was reported already)."""
+        if self.failed is not None and not after_failure:
             return
+        text = dump_yaml({"rosbag2_bagfile_information": self._bag_info()})
         tmp = self.bag_dir / ".metadata.yaml.tmp"
         try:
-            tmp.write_text(dump_yaml({"rosbag2_bagfile_information": self._bag_info()}))
+            tmp.write_text(text)
             os.replace(tmp, self.bag_dir / "metadata.yaml")  # atomic: never half a file
         except OSError as exc:
             try:
                 tmp.unlink()
             except OSError:
                 pass
+            try:
+                self._write_yaml_in_place(text)
+                return          # it matches the file; the next chunk's write will tell
+            except OSError:
+                pass
+            if after_failure:
+                return
+            if rollback is not None and not self._closed:
+                try:            # the old yaml describes the file again
+                    self._rollback(rollback)
+                except OSError:
+                    pass
             if self._closed:   # after close: the file is complete, only the yaml is stale
                 err = BagWriteError(f"writing {self.bag_dir / 'metadata.yaml'}: "
                                     f"{exc.strerror or exc}")

@@ -32,17 +32,31 @@ def run(args) -> int:
         validate_namespace(args.namespace)
     except Exception as exc:
         raise ValueError(f"--namespace {args.namespace!r}: {str(exc).splitlines()[0]}") from exc
+    import signal
+
     import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     from flutter_sim.ros.view import serve
 
-    rclpy.init()
+    # Ctrl-C and SIGTERM stop the view cleanly (exit 0): our handlers end the serve loop;
+    # rclpy's own would shut the context down under the executor (ExternalShutdownException)
+    stop = {"signal": None}
+
+    def on_signal(signum, frame):
+        stop["signal"] = signum
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    counts = {}
     try:
         counts = serve(namespace=args.namespace, host=args.host, port=args.port,
-                       duration_s=args.duration,
+                       duration_s=args.duration, should_stop=lambda: stop["signal"] is not None,
                        on_ready=lambda port: print(f"serving ws://{args.host}:{port}",
                                                    flush=True))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
         rclpy.try_shutdown()

@@ -18,6 +18,7 @@ subscribers have matched each topic (or ``start_delay_s`` ran out).
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import math
 import time
@@ -47,6 +48,27 @@ def _qos(conn):
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE)
 
 
+@contextlib.contextmanager
+def _open_reader(bag_dir: Path):
+    """rosbags' AnyReader on the bag; its own errors on opening (a metadata.yaml that is not
+    YAML, has the wrong shape or names a missing file) as a BagError naming the bag, as
+    ``analyze`` reports them."""
+    from rosbags.highlevel import AnyReader
+
+    from flutter_sim.bag.repair import BagError
+
+    reader = AnyReader([bag_dir])
+    try:
+        reader.open()
+    except Exception as exc:
+        raise BagError(f"{bag_dir} cannot be read: {type(exc).__name__}: "
+                       f"{str(exc).splitlines()[0] if str(exc) else ''}") from exc
+    try:
+        yield reader
+    finally:
+        reader.close()
+
+
 def replay_bag(bag: str | Path, rate: float = 1.0, *, node=None, start_delay_s: float = 1.0,
                topics: list[str] | None = None, should_stop=lambda: False,
                wait_for_subscribers: int = 0, ack_timeout_s: float = 10.0,
@@ -61,8 +83,6 @@ def replay_bag(bag: str | Path, rate: float = 1.0, *, node=None, start_delay_s: 
     ``wall_s`` (first to last message), ``bag_s`` (the same span of the bag, / rate) and
     ``ack_wait_s`` (wall time spent waiting for acknowledgements inside that span).
     """
-    from rosbags.highlevel import AnyReader
-
     from flutter_sim.bag.repair import check_bag
 
     bag_dir = check_bag(bag)   # a damaged or foreign file: BagError naming it
@@ -75,7 +95,7 @@ def replay_bag(bag: str | Path, rate: float = 1.0, *, node=None, start_delay_s: 
         node = Node("flutter_sim_replay")
     counts: dict[str, int] = {}
     try:
-        with AnyReader([bag_dir]) as reader:
+        with _open_reader(bag_dir) as reader:
             conns = [c for c in reader.connections if c.topic not in _SKIP
                      and (topics is None or c.topic in topics)]
             pubs = {}

@@ -317,11 +317,11 @@ def test_full_disk_stops_recording_while_the_node_streams_on(tmp_path, foxglove)
     assert st.size > 100 and (d > 0).all() and np.mean(even) > 0.99, np.unique(d)[:10]
     with open(next(bag.glob("*.mcap")), "rb") as f:
         stats = make_reader(f).get_summary().statistics.message_count
-    # Open defect (seen once in three clean-clone runs): after the disk fills, the summary's
-    # statistics can count one more chunk (~411 messages) than the readers decode; the file
-    # still opens everywhere without repair. Until the recorder's failure path is fixed the
-    # test holds the readable messages to the summary from below (README, Limits).
-    assert stats >= sum(counts.values())
+    # metadata.yaml (rosbags' msgcount) counts exactly what the file holds, = the summary
+    # statistics = the decoded messages (issue 17: when the disk filled at the yaml write, in
+    # one run of three, the yaml lagged the file by one chunk, ~411 messages, even after
+    # SIGINT; bag/recorder.py now takes that chunk back out or rewrites the yaml in place)
+    assert stats == sum(counts.values()) == sum(len(v) for v in msgs.values())
     fox = foxglove(bag)
     assert fox["topics"]["/root_pitch"]["count"] == st.size
 
