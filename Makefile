@@ -13,6 +13,10 @@ export PYTHONUNBUFFERED := 1
 # the aero cache of this checkout (a cache shared between checkouts of different code could serve
 # results of the other code)
 export FLUTTER_SIM_CACHE ?= $(CURDIR)/.cache/aero
+# the localhost-only Fast DDS profile (every socket on 127.0.0.1; docs/hardening.md): Fast DDS
+# 2.14 (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE, Fast DDS 3 FASTDDS_DEFAULT_PROFILES_FILE
+export FASTDDS_DEFAULT_PROFILES_FILE ?= $(CURDIR)/config/fastdds_localhost.xml
+export FASTRTPS_DEFAULT_PROFILES_FILE ?= $(FASTDDS_DEFAULT_PROFILES_FILE)
 
 ROS_WHEELS := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-std-msgs ros-jazzy-sensor-msgs \
 	ros-jazzy-diagnostic-msgs ros-jazzy-std-srvs ros-jazzy-rosgraph-msgs ros-jazzy-rcl-interfaces

@@ -1,16 +1,20 @@
 """One fin: ``ros2 launch flutter_sim sim_node.launch.py [airspeed:=140.0] [namespace:=fin1] ...``
 
 Arguments: namespace, params_file (default: the package's config/sim_node.yaml), airspeed
-[m/s], record, record_dir, use_sim_time, publish_clock. The values given here override the
-params file's.
+[m/s], record, record_dir, use_sim_time, publish_clock, dds_profile (default: the package's
+config/fastdds_localhost.xml, the localhost-only Fast DDS profile, docs/hardening.md). The
+values given here override the params file's. An unknown argument (``airspeeed:=140``) is
+warned about, naming the nearest declared one (flutter_sim/ros/launch_arguments.py).
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
+
+from flutter_sim.ros.launch_arguments import warn_unknown_arguments
 
 ARGUMENTS = [
     ("namespace", "", "namespace of the node and its relative topics (e.g. fin1)"),
@@ -22,12 +26,18 @@ ARGUMENTS = [
     ("record_dir", "runs", "directory that receives one bag per run"),
     ("use_sim_time", "false", "follow an external /clock in lockstep (co-simulation)"),
     ("publish_clock", "false", "be the clock source: publish sim time on /clock"),
+    ("dds_profile", PathJoinSubstitution([FindPackageShare("flutter_sim"), "config",
+                                          "fastdds_localhost.xml"]),
+     "Fast DDS XML profile of the node (default: localhost only)"),
 ]
 
 
 def generate_launch_description():
     args = [DeclareLaunchArgument(name, default_value=default, description=text)
             for name, default, text in ARGUMENTS]
+    # Fast DDS 2.14 (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE, Fast DDS 3 the FASTDDS_ one
+    profile = [SetEnvironmentVariable(var, LaunchConfiguration("dds_profile"))
+               for var in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")]
     node = Node(
         package="flutter_sim",
         executable="sim_node",
@@ -47,4 +57,5 @@ def generate_launch_description():
             },
         ],
     )
-    return LaunchDescription([*args, node])
+    return LaunchDescription([warn_unknown_arguments([a[0] for a in ARGUMENTS]), *args,
+                              *profile, node])

@@ -9,6 +9,13 @@
   <arg name="record_dir" default="runs" description="directory that receives one bag per run"/>
   <arg name="use_sim_time" default="false" description="follow an external /clock in lockstep (co-simulation)"/>
   <arg name="publish_clock" default="false" description="be the clock source: publish sim time on /clock"/>
+  <arg name="dds_profile" default="$(find-pkg-share flutter_sim)/config/fastdds_localhost.xml" description="Fast DDS XML profile of the node (default: localhost only)"/>
+  <!-- an unknown argument (airspeeed:=140) is warned about, naming the nearest declared one -->
+  <include file="$(find-pkg-share flutter_sim)/launch/check_arguments.launch.py">
+    <arg name="declared" value="namespace,params_file,airspeed,record,record_dir,use_sim_time,publish_clock,dds_profile"/>
+  </include>
+  <set_env name="FASTRTPS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
+  <set_env name="FASTDDS_DEFAULT_PROFILES_FILE" value="$(var dds_profile)"/>
   <node pkg="flutter_sim" exec="sim_node" name="sim_node" namespace="$(var namespace)" output="screen">
     <param from="$(var params_file)"/>
     <param name="airspeed" value="$(var airspeed)" type="float"/>

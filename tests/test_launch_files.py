@@ -16,18 +16,23 @@ from flutter_sim.ros.parameters import PARAMETERS
 REPO = Path(__file__).resolve().parents[1]
 LAUNCH = REPO / "launch"
 ARGS = {"namespace", "params_file", "airspeed", "record", "record_dir", "use_sim_time",
-        "publish_clock"}
+        "publish_clock", "dds_profile"}
+NOT_PARAMETERS = {"namespace", "params_file", "dds_profile"}
 NODE_PARAMETERS = set(PARAMETERS) | {"use_sim_time"}
 # the Jazzy launch / launch_ros names these files use (docs.ros.org, Jazzy API)
 JAZZY_API = {
     "launch": {"LaunchDescription"},
-    "launch.actions": {"DeclareLaunchArgument", "IncludeLaunchDescription"},
+    "launch.actions": {"DeclareLaunchArgument", "IncludeLaunchDescription",
+                       "SetEnvironmentVariable", "OpaqueFunction"},
     "launch.substitutions": {"LaunchConfiguration", "PathJoinSubstitution"},
     "launch.launch_description_sources": {"PythonLaunchDescriptionSource"},
     "launch_ros.actions": {"Node"},
     "launch_ros.parameter_descriptions": {"ParameterValue"},
     "launch_ros.substitutions": {"FindPackageShare"},
+    # the package's own helper (warns on unknown arguments)
+    "flutter_sim.ros.launch_arguments": {"warn_unknown_arguments"},
 }
+PY_LAUNCH = sorted(p.name for p in LAUNCH.glob("*.launch.py"))
 
 
 def _console_scripts() -> set:
@@ -47,7 +52,7 @@ def _imports(tree) -> dict:
     return out
 
 
-@pytest.mark.parametrize("name", ["sim_node.launch.py", "two_fins.launch.py"])
+@pytest.mark.parametrize("name", PY_LAUNCH)
 def test_python_launch_files_use_the_jazzy_api(name):
     tree = _tree(name)
     funcs = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
@@ -70,7 +75,7 @@ def test_sim_node_launch_py_arguments_executable_and_parameters():
     assert kw["executable"].value in _console_scripts()
     params = [k.value for d in ast.walk(kw["parameters"]) if isinstance(d, ast.Dict)
               for k in d.keys]
-    assert set(params) <= NODE_PARAMETERS and set(params) == ARGS - {"namespace", "params_file"}
+    assert set(params) <= NODE_PARAMETERS and set(params) == ARGS - NOT_PARAMETERS
     assert "sim_node.yaml" in src and (REPO / "config" / "sim_node.yaml").is_file()
 
 
@@ -85,7 +90,7 @@ def test_xml_twin_is_well_formed_and_matches():
     params = node.findall("param")
     assert any(p.get("from") == "$(var params_file)" for p in params)
     names = {p.get("name") for p in params if p.get("name")}
-    assert names <= NODE_PARAMETERS and names == ARGS - {"namespace", "params_file"}
+    assert names <= NODE_PARAMETERS and names == ARGS - NOT_PARAMETERS
     # every $(var x) refers to a declared argument
     used = set(re.findall(r"\$\(var (\w+)\)", (LAUNCH / "sim_node.launch.xml").read_text()))
     assert used <= ARGS
@@ -96,3 +101,71 @@ def test_two_fins_are_namespaced_and_only_one_clock():
     assert '("fin1", "airspeed1"), ("fin2", "airspeed2")' in src
     assert '"publish_clock": "false"' in src
     assert "sim_node.launch.py" in src and (LAUNCH / "sim_node.launch.py").is_file()
+
+
+# -- unknown arguments (issue 17): flutter_sim/ros/launch_arguments.py -----------------------
+
+def test_unknown_argument_warning_names_the_nearest_declared_one():
+    from flutter_sim.ros.launch_arguments import unknown_argument_warnings
+
+    got = unknown_argument_warnings(["airspeeed:=140", "record:=false", "foo", "zzz:=1"], ARGS)
+    assert len(got) == 2
+    assert "'airspeeed'" in got[0] and "airspeeed:=140" in got[0] and "did you mean 'airspeed'" in got[0]
+    assert "'zzz'" in got[1] and "declared arguments are" in got[1] and "airspeed" in got[1]
+    assert unknown_argument_warnings(["use_sim_tme:=true"], ARGS)[0].endswith(
+        "did you mean 'use_sim_time'?")
+    assert unknown_argument_warnings([f"{a}:=x" for a in ARGS], ARGS) == []
+
+
+def _first_action_call(tree):
+    """The first element of the LaunchDescription([...]) list (or of the ``actions`` list)."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "LaunchDescription":
+            lst = node.args[0]
+            if isinstance(lst, ast.List) and lst.elts and isinstance(lst.elts[0], ast.Call):
+                return lst.elts[0]
+        if (isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "actions"
+                and isinstance(node.value, ast.List)):
+            return node.value.elts[0]
+    return None
+
+
+@pytest.mark.parametrize("name", PY_LAUNCH)
+def test_each_python_launch_file_checks_its_arguments_first(name):
+    """Every launch file's first action is the check, with exactly the names it declares
+    (a new launch file, like the plant branch's four fins, must call it too)."""
+    tree = _tree(name)
+    first = _first_action_call(tree)
+    assert first is not None and getattr(first.func, "id", "") in (
+        "warn_unknown_arguments", "DeclareLaunchArgument"), name
+    if name == "check_arguments.launch.py":       # the XML files' helper: checks in _check
+        assert "warn_unknown_arguments(names)" in (LAUNCH / name).read_text()
+        return
+    assert first.func.id == "warn_unknown_arguments", name
+    declared = {c.args[0].value for c in ast.walk(tree) if isinstance(c, ast.Call)
+                and getattr(c.func, "id", "") == "DeclareLaunchArgument"
+                and isinstance(c.args[0], ast.Constant)}
+    src = (LAUNCH / name).read_text()
+    if "ARGUMENTS" in src:                      # declared from the ARGUMENTS table
+        declared |= ARGS if name == "sim_node.launch.py" else set()
+    arg = first.args[0]
+    if isinstance(arg, ast.Name):               # a module-level tuple of names
+        table = [n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                 and getattr(n.targets[0], "id", "") == arg.id][0]
+        names = {e.value for e in table.elts}
+    else:                                       # [a[0] for a in ARGUMENTS]
+        names = ARGS
+    assert names == declared, (name, names, declared)
+
+
+def test_xml_launch_file_checks_its_arguments_and_sets_the_dds_profile():
+    root = ET.parse(LAUNCH / "sim_node.launch.xml").getroot()
+    children = [c for c in root if c.tag != "arg"]
+    inc = children[0]
+    assert inc.tag == "include" and inc.get("file").endswith("/launch/check_arguments.launch.py")
+    declared = inc.find("arg")
+    assert declared.get("name") == "declared" and set(declared.get("value").split(",")) == ARGS
+    envs = {e.get("name"): e.get("value") for e in root.findall("set_env")}
+    assert envs == {"FASTRTPS_DEFAULT_PROFILES_FILE": "$(var dds_profile)",
+                    "FASTDDS_DEFAULT_PROFILES_FILE": "$(var dds_profile)"}
+    assert (REPO / "config" / "fastdds_localhost.xml").is_file()

@@ -20,10 +20,19 @@ def suite_domain(offset: int) -> int:
     return int(os.environ.get("FLUTTER_SIM_TEST_DOMAIN_BASE", "60")) + int(offset)
 
 
+#: the localhost-only Fast DDS profile the suite runs its processes with (docs/hardening.md)
+DDS_PROFILE = REPO / "config" / "fastdds_localhost.xml"
+
+
 def node_env(domain_id: int) -> dict:
+    """The environment of a process of the suite: loopback discovery on ``domain_id``, the
+    localhost-only Fast DDS profile (unless FASTDDS_DEFAULT_PROFILES_FILE names another;
+    Fast DDS 2.14 reads the FASTRTPS_ spelling, Fast DDS 3 the FASTDDS_ one)."""
     env = dict(os.environ)
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
                PYTHONUNBUFFERED="1")
+    env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(DDS_PROFILE))
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", env["FASTDDS_DEFAULT_PROFILES_FILE"])
     return env
 
 
