@@ -14,7 +14,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 LAYOUT = REPO / "docs" / "foxglove" / "flutter_sim.json"
 TYPES = {"/root_pitch": ("sensor_msgs.msg", "JointState"), "/regime": ("std_msgs.msg", "String"),
-         "/tip_accel/": ("sensor_msgs.msg", "Imu")}
+         "/tip_accel/": ("sensor_msgs.msg", "Imu"), "/run_events": ("std_msgs.msg", "String")}
 
 
 def _paths(node):
@@ -67,3 +67,45 @@ def test_layout_paths_name_the_node_topics_and_fields():
             if m.group(2) is not None:
                 assert hasattr(value, "__len__"), path   # an array field
                 value = 0.0
+
+
+def _panels(node):
+    if isinstance(node, dict):
+        if node.get("type") == "panel":
+            yield node
+        for v in node.values():
+            yield from _panels(v)
+    elif isinstance(node, list):
+        for v in node:
+            yield from _panels(v)
+
+
+def test_every_panel_has_its_topic():
+    """Issue 17: the run_events panel had no topic (an empty RawMessages config)."""
+    layout = json.loads(LAYOUT.read_text())
+    panels = list(_panels(layout))
+    assert len(panels) == 6
+    for panel in panels:
+        assert list(_paths(panel["config"])), panel
+    raw = [p for p in panels if p["panelType"] == "RawMessages"][0]
+    assert raw["config"]["topicPath"] == "/run_events.data"
+
+
+def test_layout_of_a_namespaced_fin(tmp_path):
+    """``flutter-sim layout --namespace fin1``: every node topic under /fin1, /diagnostics
+    global; the root-namespace one is the docs' file; a bad namespace is exit 2."""
+    pytest.importorskip("foxglove.layouts")
+    cli = Path(sys.executable).parent / "flutter-sim"
+    out = tmp_path / "fin1.json"
+    proc = subprocess.run([str(cli), "layout", "--namespace", "fin1", "-o", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    paths = list(_paths(json.loads(out.read_text())))
+    assert len(paths) == len(list(_paths(json.loads(LAYOUT.read_text())))) == 8
+    assert all(p.startswith("/fin1/") for p in paths if p != "/diagnostics"), paths
+    assert "/fin1/run_events.data" in paths and "/diagnostics" in paths
+    root = subprocess.run([str(cli), "layout"], capture_output=True, text=True, timeout=120)
+    assert root.returncode == 0 and root.stdout == LAYOUT.read_text()
+    bad = subprocess.run([str(cli), "layout", "--namespace", "fin 1"], capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr and "fin 1" in bad.stderr

@@ -1,59 +1,26 @@
-"""Write docs/foxglove/flutter_sim.json, the Foxglove layout for sim_node's topics (a bag, or
-the live view of ``flutter-sim view``), with foxglove-sdk's layout types:
-  left, top     root pitch alpha [rad] and pitch rate [rad/s] (root_pitch, header stamps)
-  left, bottom  normal acceleration at the tip sensors [m/s^2] (tip_accel/*)
-  right, top    the regime the node publishes (damped | lco | chaotic | divergent) over time
-  right, 2nd    /diagnostics summary (regime level, recording errors)
-  right, 3rd    ground_truth: the linear modes' frequencies and damping ratios (with and without
-                k_alpha) and the flutter margin U_f - U, as a key/value table
-  right, bottom run_events (parameter changes, restarts, divergence), raw
+"""Write docs/foxglove/flutter_sim.json, the Foxglove layout for sim_node's topics in the root
+namespace (flutter_sim/ros/layout.py builds it; ``flutter-sim layout --namespace NS`` writes
+the one of a namespaced fin):
 
     python docs/foxglove/make_layout.py [SENSOR ...]   (default: leading_edge trailing_edge)
 """
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
-import foxglove.layouts as fl
+from flutter_sim.ros.layout import DEFAULT_SENSORS
+from flutter_sim.ros.layout import layout_json as _layout_json
 
 HERE = Path(__file__).resolve().parent
 
 
-def layout(sensors: list[str]) -> fl.Layout:
-    pitch = fl.PlotPanel(title="root pitch", config=fl.PlotConfig(paths=[
-        fl.PlotSeries(value="/root_pitch.position[0]", label="alpha [rad]",
-                      timestamp_method="headerStamp"),
-        fl.PlotSeries(value="/root_pitch.velocity[0]", label="alpha rate [rad/s]",
-                      timestamp_method="headerStamp", use_right_y_axis=True),
-    ], show_legend=True))
-    accel = fl.PlotPanel(title="tip normal acceleration", config=fl.PlotConfig(paths=[
-        fl.PlotSeries(value=f"/tip_accel/{s}.linear_acceleration.z", label=f"{s} [m/s^2]",
-                      timestamp_method="headerStamp") for s in sensors], show_legend=True))
-    regime = fl.StateTransitionsPanel(title="regime", config=fl.StateTransitionsConfig(paths=[
-        fl.StateTransitionsSeries(value="/regime.data", label="regime",
-                                  timestamp_method="receiveTime")]))
-    diagnostics = fl.DiagnosticsSummaryPanel(config=fl.DiagnosticsSummaryConfig(
-        topic_to_render="/diagnostics", sort_by_level=True))
-    truth = fl.TablePanel(title="ground truth: linear modes and flutter margin",
-                          config=fl.TableConfig(topic_path="/ground_truth.status[0].values"))
-    events = fl.RawMessagesPanel(title="run_events")
-    left = fl.SplitContainer(direction="column", items=[
-        fl.SplitItem(proportion=1, content=pitch), fl.SplitItem(proportion=1, content=accel)])
-    right = fl.SplitContainer(direction="column", items=[
-        fl.SplitItem(proportion=1, content=regime), fl.SplitItem(proportion=1, content=diagnostics),
-        fl.SplitItem(proportion=1, content=truth), fl.SplitItem(proportion=1, content=events)])
-    return fl.Layout(content=fl.SplitContainer(direction="row", items=[
-        fl.SplitItem(proportion=2, content=left), fl.SplitItem(proportion=1, content=right)]))
-
-
 def layout_json(sensors: list[str]) -> str:
-    return json.dumps(json.loads(layout(sensors).to_json()), indent=2) + "\n"
+    return _layout_json(sensors, "/")
 
 
 if __name__ == "__main__":
-    sensors = sys.argv[1:] or ["leading_edge", "trailing_edge"]
+    sensors = sys.argv[1:] or list(DEFAULT_SENSORS)
     (HERE / "flutter_sim.json").write_text(layout_json(sensors))
     print(HERE / "flutter_sim.json")

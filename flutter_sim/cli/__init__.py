@@ -12,7 +12,7 @@ import sys
 
 #: subcommand modules, in the order ``--help`` lists them
 SUBCOMMANDS = ("modes", "aero", "rfa", "flutter", "simulate", "psd", "sweep", "lyapunov",
-               "bifurcation", "analyze", "replay", "validate", "view")
+               "bifurcation", "analyze", "replay", "validate", "view", "layout")
 
 
 def build_parser() -> argparse.ArgumentParser:
