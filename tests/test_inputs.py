@@ -323,3 +323,39 @@ def test_cli_simulate_takes_inputs_from_csv_and_generator(tmp_path, capsys):
     csv.write_text("time_s,command_rad\n0.0,0.0\n0.0,0.1\n")
     assert main(["simulate", "--airspeed", "100", "--command-csv", str(csv)]) == 2
     assert "time_s" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, expected", [
+    # (main: "time_s np.float64(0.0) (row 2) does not increase" -- a numpy repr, and a row
+    # number that is neither the file's line nor numpy's own)
+    ("time_s,command_rad\n0.0,0.0\n0.0,0.1\n", "line 3: time_s 0.0 does not increase"),
+    ("time_s,command_rad\n0.0,0.0\n0.1,abc\n", "line 3: command_rad 'abc' is not a number"),
+    ("time_s,command_rad\n0.0,0.0\n0.1\n", "line 3: 1 values, the header has 2"),
+    ("time_s,command_rad\n0.0,nan\n", "line 2: command_rad 'nan' is not finite"),
+    ("", "the file is empty"),
+    ("time_s,command_rad\n", "no data rows after the header (line 1)"),
+    ("time,command\n0,0\n", "line 1: header"),
+    # main: accepted, the run overflowed and ended in "classify_response: need at least 8
+    # samples, got 1"
+    ("time_s,command_rad\n0.0,1e308\n", "line 2: command_rad 1e308: 1e+308 is outside the "
+                                        "model's range"),
+    ("time_s,command_rad,disturbance_nm\n0.0,0.0,-1e308\n",
+     "line 2: disturbance_nm -1e308: -1e+308 is outside the model's range"),
+])
+def test_cli_command_csv_errors_name_the_line_and_value(tmp_path, capsys, text, expected):
+    """One numbering (the file's lines, header = 1), the value as written, no numpy repr and
+    no numpy warning (an empty file: main printed 'UserWarning: loadtxt: input contained no
+    data')."""
+    import warnings
+
+    from flutter_sim.cli import main
+
+    csv = tmp_path / "cmd.csv"
+    csv.write_text(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code = main(["simulate", "--airspeed", "100", "--duration", "0.01", "--command-csv",
+                     str(csv)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert expected in err and "np.float64" not in err and "Traceback" not in err, err

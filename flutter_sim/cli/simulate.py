@@ -127,28 +127,58 @@ def _check(args) -> None:
         raise ValueError(f"--disturbance-nm {args.disturbance_nm!r}: must be finite")
 
 
-def read_command_csv(path, times_s):
+def read_command_csv(path, times_s, bounds=None):
     """(command (n,), disturbance (n,) or None) at the sample times from a CSV with a header
     time_s, command_rad[, disturbance_nm]: each row's value held from its time on (ZOH),
-    zero before the first row."""
+    zero before the first row. Errors name the file's line (the header is line 1), the column
+    and the value as written; ``bounds`` (dynamics.input_bounds.InputBounds): values the model
+    cannot take are refused likewise."""
+    import csv
+
     import numpy as np
 
+    where = f"--command-csv {path}"
     try:
-        with open(path, encoding="utf-8") as fh:
-            header = [h.strip() for h in fh.readline().split(",")]
-            data = np.loadtxt(fh, delimiter=",", ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"--command-csv {path}: {exc}") from exc
-    if header[:2] != ["time_s", "command_rad"] or not set(header[2:]) <= {"disturbance_nm"}:
-        raise ValueError(f"--command-csv {path}: header {header!r}; expected time_s, "
-                         f"command_rad[, disturbance_nm]")
-    if data.shape[1] != len(header) or not np.isfinite(data).all():
-        raise ValueError(f"--command-csv {path}: every row needs {len(header)} finite values")
+        with open(path, encoding="utf-8", newline="") as fh:
+            rows = [(i + 1, r) for i, r in enumerate(csv.reader(fh))]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{where}: {exc}") from exc
+    rows = [(n, r) for n, r in rows if any(c.strip() for c in r)]      # blank lines
+    if not rows:
+        raise ValueError(f"{where}: the file is empty (expected a header time_s, "
+                         f"command_rad[, disturbance_nm] and data rows)")
+    line, header = rows[0]
+    header = [h.strip() for h in header]
+    if header[:2] != ["time_s", "command_rad"] or not set(header[2:]) <= {"disturbance_nm"} \
+            or len(header) > 3:
+        raise ValueError(f"{where}: line {line}: header {', '.join(header)!r}; expected "
+                         f"time_s, command_rad[, disturbance_nm]")
+    if len(rows) == 1:
+        raise ValueError(f"{where}: no data rows after the header (line {line})")
+    limits = {"command_rad": "pitch_command", "disturbance_nm": "hinge_moment_disturbance"}
+    data = np.empty((len(rows) - 1, len(header)))
+    for k, (line, row) in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise ValueError(f"{where}: line {line}: {len(row)} values, the header has "
+                             f"{len(header)} ({', '.join(header)})")
+        for j, (name, text) in enumerate(zip(header, row)):
+            try:
+                v = float(text)
+            except ValueError:
+                raise ValueError(f"{where}: line {line}: {name} {text.strip()!r} is not a "
+                                 f"number") from None
+            if not np.isfinite(v):
+                raise ValueError(f"{where}: line {line}: {name} {text.strip()!r} is not finite")
+            if bounds is not None and name in limits:
+                reason = bounds.check(limits[name], v)
+                if reason:
+                    raise ValueError(f"{where}: line {line}: {name} {text.strip()}: "
+                                     f"{reason.split(': ', 1)[1]}")
+            data[k, j] = v
+        if k and data[k, 0] <= data[k - 1, 0]:
+            raise ValueError(f"{where}: line {line}: time_s {row[0].strip()} does not increase "
+                             f"(the line before has {rows[k][1][0].strip()})")
     t = data[:, 0]
-    if np.any(np.diff(t) <= 0.0):
-        bad = int(np.argmax(np.diff(t) <= 0.0)) + 1
-        raise ValueError(f"--command-csv {path}: time_s {t[bad]!r} (row {bad + 1}) "
-                         f"does not increase")
     idx = np.searchsorted(t, np.asarray(times_s) + 1e-12, side="right") - 1
 
     def held(col):
@@ -220,8 +250,11 @@ def run(args) -> int:
     n = int(round(args.duration * args.sample_rate)) + 1
     command = disturbance = None
     if args.command_csv:
-        command, disturbance = read_command_csv(args.command_csv,
-                                                np.arange(n) / args.sample_rate)
+        from flutter_sim.dynamics.input_bounds import input_bounds
+
+        command, disturbance = read_command_csv(
+            args.command_csv, np.arange(n) / args.sample_rate,
+            bounds=input_bounds(model, math.radians(args.bound_deg)))
     excitation = None
     if args.excitation:
         freqs = None

@@ -9,14 +9,35 @@ live view. The subscriptions take the publishers' reliability and durability and
 of 4000 messages, and run on rclpy's EventsExecutor (a plain executor cannot take 2 kHz on a
 busy machine). Log times are the header stamps (sim time) where a message has one, like the
 bag's.
+
+Latched topics (those whose publisher offers transient-local durability: regime,
+ground_truth, run_events) are latched here too: the view keeps their last messages (the last
+``LATCHED_DEPTH`` run events, the last message of the others) and sends them to a client when
+it subscribes, so a client that connects after the start sees the current regime and ground
+truth at once (Foxglove itself only shows what arrives after its subscription).
+
+Subprotocols: foxglove-sdk 0.30 serves ``foxglove.sdk.v1`` only (Foxglove app 2.x, Lichtblick
+with sdk support). ``serve`` fronts it with a small TCP relay (``_Relay``) on the public port that
+reads each client's WebSocket upgrade request: a request offering ``foxglove.sdk.v1`` goes to the
+SDK server unchanged; one offering only ``foxglove.websocket.v1`` (older Foxglove Studio,
+Lichtblick before its sdk support) is relayed with the subprotocol renamed both ways (the
+messages of the two are the same ws-protocol JSON/binary frames for what the view uses:
+serverInfo, advertise, subscribe, messageData); anything else gets HTTP 400 with a body that
+says which subprotocols are served. docs/hardening.md.
 """
 
 from __future__ import annotations
 
+import re
 import struct
 import time
 
-__all__ = ["serve", "VIEW_TOPICS"]
+__all__ = ["serve", "VIEW_TOPICS", "LATCHED_DEPTH", "SUBPROTOCOLS"]
+
+#: run events a view keeps for late subscribers (the node's run_events history depth)
+LATCHED_DEPTH = 20
+#: the WebSocket subprotocols a view accepts (the first is the SDK server's own)
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 
 #: the node's topics a view serves (relative names resolve in the namespace)
 VIEW_TOPICS = ("root_pitch", "tip_accel/", "sample_block", "inputs", "ground_truth", "regime",
@@ -41,6 +62,122 @@ def _stamp_ns(type_name: str, raw: bytes) -> int | None:
     return None
 
 
+class _Relay:
+    """A TCP relay on (host, port) in front of the SDK server on 127.0.0.1:upstream_port that
+    serves both subprotocols (see the module doc). One thread accepts; two per connection
+    copy bytes (the WebSocket frames are not touched, only the upgrade request and reply)."""
+
+    _HEADER = re.compile(rb"^sec-websocket-protocol:[ \t]*(.*?)\r\n", re.I | re.M)
+
+    def __init__(self, host: str, port: int, upstream_port: int) -> None:
+        import socket
+        import threading
+
+        self.upstream = ("127.0.0.1", int(upstream_port))
+        self.sock = socket.create_server((host, int(port)))
+        self.port = self.sock.getsockname()[1]
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._accept, name="flutter_sim_view_relay",
+                                        daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+
+    def _accept(self) -> None:
+        import threading
+
+        self.sock.settimeout(0.2)
+        while not self._stop.is_set():
+            try:
+                conn, _ = self.sock.accept()
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            threading.Thread(target=self._handle, args=(conn,), daemon=True).start()
+
+    @staticmethod
+    def _read_head(sock) -> tuple[bytes, bytes]:
+        """(the HTTP head up to and with the blank line, what came after it)."""
+        buf = b""
+        while b"\r\n\r\n" not in buf:
+            part = sock.recv(65536)
+            if not part:
+                raise ConnectionError("closed during the HTTP head")
+            buf += part
+            if len(buf) > 65536:
+                raise ConnectionError("HTTP head too long")
+        i = buf.index(b"\r\n\r\n") + 4
+        return buf[:i], buf[i:]
+
+    def _refuse(self, conn, offered: list[str]) -> None:
+        body = (f"flutter-sim view serves the Foxglove WebSocket subprotocols "
+                f"{', '.join(SUBPROTOCOLS)}; this client offered "
+                f"{', '.join(offered) if offered else 'none'}. Clients that work: Foxglove "
+                f"(app 2.x: foxglove.sdk.v1; Studio 1.x: foxglove.websocket.v1), Lichtblick, "
+                f"@foxglove/ws-protocol clients. docs/hardening.md\n").encode()
+        conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Type: text/plain; charset=utf-8\r\n"
+                     b"Content-Length: " + str(len(body)).encode() + b"\r\nConnection: close"
+                     b"\r\n\r\n" + body)
+
+    def _handle(self, conn) -> None:
+        import socket
+        import threading
+
+        up = None
+        try:
+            head, rest = self._read_head(conn)
+            m = self._HEADER.search(head)
+            offered = [p.strip() for p in m.group(1).decode("latin-1").split(",")] if m else []
+            if SUBPROTOCOLS[0] in offered:
+                rename = None
+            elif SUBPROTOCOLS[1] in offered:
+                rename = SUBPROTOCOLS[1]
+                head = self._HEADER.sub(b"Sec-WebSocket-Protocol: " + SUBPROTOCOLS[0].encode()
+                                        + b"\r\n", head, count=1)
+            else:
+                self._refuse(conn, offered)
+                return
+            up = socket.create_connection(self.upstream)
+            up.sendall(head + rest)
+            reply, extra = self._read_head(up)
+            if rename is not None:
+                reply = self._HEADER.sub(b"Sec-WebSocket-Protocol: " + rename.encode() + b"\r\n",
+                                         reply, count=1)
+            conn.sendall(reply + extra)
+        except (OSError, ConnectionError):
+            for s in (conn, up):
+                if s is not None:
+                    s.close()
+            return
+
+        def pump(src, dst) -> None:
+            try:
+                while True:
+                    data = src.recv(1 << 16)
+                    if not data:
+                        break
+                    dst.sendall(data)
+            except OSError:
+                pass
+            finally:
+                for s in (src, dst):
+                    try:
+                        s.shutdown(socket.SHUT_RDWR)
+                    except OSError:
+                        pass
+
+        threading.Thread(target=pump, args=(up, conn), daemon=True).start()
+        pump(conn, up)
+        conn.close()
+        up.close()
+
+
 def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
           duration_s: float = 0.0, should_stop=lambda: False, on_ready=None) -> dict[str, int]:
     """Serve the live topics until ``duration_s`` (wall, 0 = until stopped) or should_stop();
@@ -53,10 +190,30 @@ def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
     from flutter_sim.ros import messages as m
     from flutter_sim.ros.replay import message_class
 
+    import collections
+    import threading
+
     node = Node("flutter_sim_view")
-    server = foxglove.start_server(name="flutter_sim", host=host, port=port)
     channels: dict[str, object] = {}
     counts: dict[str, int] = {}
+    latched: dict[str, collections.deque] = {}      # topic -> last (raw, log_time)
+    joins: collections.deque = collections.deque()  # (client id, topic) subscribed since
+    lock = threading.Lock()
+
+    class _Listener:
+        """Subscriptions arrive on the server's thread: queue them for the main loop."""
+
+        def on_subscribe(self, client, channel) -> None:
+            joins.append((client.id, channel.topic))
+
+    # the SDK server on a loopback port of its own, behind the relay on the public one
+    server = foxglove.start_server(name="flutter_sim", host="127.0.0.1", port=0,
+                                   server_listener=_Listener())
+    try:
+        relay = _Relay(host, port, server.port)
+    except OSError:
+        server.stop()
+        raise
     executor = EventsExecutor()
     executor.add_node(node)
 
@@ -77,10 +234,19 @@ def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
         channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr")
         channels[topic] = channel
         counts[topic] = 0
+        keep = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        if keep:
+            latched[topic] = collections.deque(
+                maxlen=LATCHED_DEPTH if topic.endswith("run_events") else 1)
 
         def forward(raw: bytes, topic=topic, type_name=type_name, channel=channel) -> None:
             stamp = _stamp_ns(type_name, raw)
-            channel.log(bytes(raw), log_time=stamp if stamp is not None else time.time_ns())
+            t = stamp if stamp is not None else time.time_ns()
+            data = bytes(raw)
+            if keep:
+                with lock:
+                    latched[topic].append((data, t))
+            channel.log(data, log_time=t)
             counts[topic] += 1
 
         node.create_subscription(message_class(type_name), topic, forward, qos, raw=True)
@@ -90,18 +256,29 @@ def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
             if topic not in channels and _wanted(topic, namespace) and types:
                 add(topic, types[0])
 
+    def send_latched() -> None:
+        """The kept messages of a latched channel to each client that subscribed to it."""
+        while joins:
+            client_id, topic = joins.popleft()
+            with lock:
+                kept = list(latched.get(topic, ()))
+            for data, t in kept:
+                channels[topic].log(data, log_time=t, sink_id=client_id)
+
     try:
         discover()
         if on_ready is not None:
-            on_ready(server.port)
+            on_ready(relay.port)
         end = time.monotonic() + duration_s if duration_s > 0 else float("inf")
         next_discovery = time.monotonic() + 0.5
         while time.monotonic() < end and not should_stop():
             executor.spin_once(timeout_sec=0.05)
+            send_latched()
             if time.monotonic() >= next_discovery:
                 discover()
                 next_discovery = time.monotonic() + 0.5
     finally:
+        relay.stop()
         server.stop()
         executor.shutdown()
         node.destroy_node()
