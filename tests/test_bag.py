@@ -5,6 +5,7 @@ the parameter table's validation."""
 import math
 import shutil
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -512,3 +513,34 @@ def test_full_disk_yaml_matches_the_file_exactly(tmp_path, size_kb):
     assert info["message_count"] == stats == decoded == result["in_file"], (
         result["error"], info["message_count"], stats, decoded, result["in_file"])
     assert info["topics_with_message_count"][0]["message_count"] == stats
+
+
+def test_analyze_prints_sim_time_as_start_and_end(tmp_path):
+    """Issue 17: the table's start_s / end_s are sim time from the start (the README shows
+    0.000 and 3.000), not the epoch stamps (main printed 1797720667.970); the stamps follow,
+    named as ROS time."""
+    import json
+    import subprocess
+    import sys
+
+    bag = tmp_path / "bag"
+    rec = BagRecorder(bag)
+    rec.add_topic("/root_pitch", m.JOINT_STATE, m.message_definition(m.JOINT_STATE))
+    rec.add_topic("/run_events", "std_msgs/msg/String", m.message_definition("std_msgs/msg/String"))
+    fs, a0, epoch = 2000.0, math.radians(0.1), 1_797_720_667.0
+    t = np.arange(6000) / fs
+    x = a0 * np.exp(-6.0 * t) * np.cos(2 * np.pi * 110 * t)
+    stamps = np.round((t + epoch) * 1e9).astype(np.int64)
+    rec.write("/run_events", int(stamps[0]), m.encode_string_msg(json.dumps(
+        {"event": "start", "time_s": stamps[0] * 1e-9,
+         "parameters": {"airspeed": 110.0, "initial_pitch_deg": 0.1, "freeplay_deg": 0.0}})))
+    rec.write_block("/root_pitch", stamps, m.joint_state_template().encode_block(stamps, position=x))
+    rec.close()
+    out = subprocess.run([str(Path(sys.executable).parent / "flutter-sim"), "analyze", str(bag)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[1].split()[:2] == ["start_s", "end_s"]
+    start, end = (float(v) for v in lines[2].split()[:2])
+    assert start == pytest.approx(0.0, abs=1e-6) and end == pytest.approx(2.9995, abs=1e-3)
+    assert "stamps (ROS time [s]): first sample 1797720667.000000" in out.stdout

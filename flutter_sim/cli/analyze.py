@@ -28,16 +28,26 @@ def run(args) -> int:
         print(json.dumps(summary, indent=2, sort_keys=True))
         return 0
     print(f"{summary['bag']}: {summary['samples']} samples over {summary['duration_s']:.3f} s")
+    # start_s / end_s: sim time [s] since the episode start (sample_block's column), as the
+    # README shows; a bag without it: since the bag's first sample. The stamps themselves (ROS
+    # time, epoch seconds unless use_sim_time) follow the table, named as such
+    segs = summary["segments"]
+    t0 = segs[0]["start_s"] if segs else 0.0
     print(f"{'start_s':>9} {'end_s':>9} {'U m/s':>7} {'gap':>6} {'regime':>9} {'live':>9} "
           f"{'amp deg':>9} {'f Hz':>7}")
-    for s in summary["segments"]:
+    for s in segs:
         amp = s["amplitude_deg"]
         f = s["frequency_hz"]
         gap = s["gap_ratio"]
-        print(f"{s['start_s']:9.3f} {s['end_s']:9.3f} {s['airspeed_m_s'] or 0:7.1f} "
+        start = s["sim_start_s"] if s.get("sim_start_s") is not None else s["start_s"] - t0
+        end = s["sim_end_s"] if s.get("sim_end_s") is not None else s["end_s"] - t0
+        print(f"{start:9.3f} {end:9.3f} {s['airspeed_m_s'] or 0:7.1f} "
               f"{gap if gap is not None else float('nan'):6.3f} {str(s['regime']):>9} "
               f"{str(s['live_regime']):>9} {amp if amp is not None else float('nan'):9.4f} "
               f"{f if f is not None else float('nan'):7.2f}")
+    if segs:
+        print(f"stamps (ROS time [s]): first sample {segs[0]['start_s']:.6f}, last "
+              f"{segs[-1]['end_s']:.6f}")
     for fig in summary.get("figures", []):
         print(f"wrote {fig}")
     return 0
