@@ -12,7 +12,8 @@ time for a long time and prints one JSON object.
   end), and the count of "falling behind" warnings in its log.
 * ``calibration``: bench/_calibration.py, so runs on different machines compare.
 
-Run: ``.venv/bin/python bench/bench_soak.py [--duration 3600] [--every 10] [--warmup 120]``
+Run: ``.venv/bin/python bench/bench_soak.py [--duration 3600] [--every 10] [--warmup 120]
+[-p record:=false ...]``
 (DDS on loopback, ROS_DOMAIN_ID from the environment, default 66; the localhost-only Fast DDS
 profile config/fastdds_localhost.xml unless FASTDDS_DEFAULT_PROFILES_FILE names another).
 """
@@ -76,7 +77,7 @@ class BlockCounter:
         from std_msgs.msg import Float64MultiArray
 
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=DOMAIN)
+        rclpy.init(args=[], context=self.context, domain_id=DOMAIN)
         self.node = rclpy.create_node("soak_listener", context=self.context)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
@@ -116,11 +117,13 @@ class BlockCounter:
         self.context.try_shutdown()
 
 
-def soak(duration_s: float, every_s: float, warmup_s: float) -> dict:
+def soak(duration_s: float, every_s: float, warmup_s: float, params=()) -> dict:
     counter = BlockCounter()
     with tempfile.TemporaryDirectory() as tmp:
         args = [str(SIM_NODE), "--ros-args", "--params-file", str(REPO / "config" / "sim_node.yaml"),
                 "-p", f"record_dir:={Path(tmp) / 'runs'}"]
+        for p in params:
+            args += ["-p", p]
         log_path = Path(tmp) / "sim_node.log"
         log = open(log_path, "w")
         proc = subprocess.Popen(args, env=_env(), stdout=log, stderr=subprocess.STDOUT, cwd=tmp)
@@ -171,12 +174,15 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=3600.0, help="wall seconds (default 1 h)")
     p.add_argument("--every", type=float, default=10.0, help="RSS sample period [s]")
     p.add_argument("--warmup", type=float, default=120.0, help="s left out of the slope fit")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="a node parameter over config/sim_node.yaml (repeatable)")
     a = p.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).parent))
     from _calibration import calibration
 
     result = {"calibration": calibration()}
-    result.update(soak(a.duration, a.every, a.warmup))
+    result["parameters"] = list(a.param)
+    result.update(soak(a.duration, a.every, a.warmup, a.param))
     print(json.dumps(result, indent=2))
     return 0
 
