@@ -36,6 +36,9 @@ __all__ = ["serve", "VIEW_TOPICS", "LATCHED_DEPTH", "SUBPROTOCOLS"]
 
 #: run events a view keeps for late subscribers (the node's run_events history depth)
 LATCHED_DEPTH = 20
+#: messages the SDK server buffers per client before it drops the oldest (its default, 1024, is
+#: 0.5 s of the three sample topics at 2 kHz: a relay hop or a busy core can take that long)
+BACKLOG = 8192
 #: the WebSocket subprotocols a view accepts (the first is the SDK server's own)
 SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 
@@ -144,6 +147,8 @@ class _Relay:
                 self._refuse(conn, offered)
                 return
             up = socket.create_connection(self.upstream)
+            for sock in (conn, up):    # small frames at 2 kHz: no Nagle delay in the relay
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             up.sendall(head + rest)
             reply, extra = self._read_head(up)
             if rename is not None:
@@ -208,7 +213,8 @@ def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
 
     # the SDK server on a loopback port of its own, behind the relay on the public one
     server = foxglove.start_server(name="flutter_sim", host="127.0.0.1", port=0,
-                                   server_listener=_Listener())
+                                   server_listener=_Listener(),
+                                   message_backlog_size=BACKLOG)
     try:
         relay = _Relay(host, port, server.port)
     except OSError:

@@ -287,10 +287,6 @@ def test_random_parameter_sets_never_kill_or_fool_the_node(own_node):
     assert "Traceback" not in log_text(c.proc)
 
 
-@pytest.mark.xfail(strict=True, reason="today's node integrates a flat-out batch of "
-                   "_LEAD_S x 4 x factor x rate samples between callbacks (304 k samples at "
-                   "100 x 20 kHz): a parameter call waits for it. The pacing is the plant "
-                   "branch's (issue 17); flip this when it lands")
 def test_flat_out_node_answers_parameter_calls(node):
     """At the corner of the declared ranges (sample_rate_hz 20000, real_time_factor 100, the
     node CPU-bound) a parameter call still gets its reply within 5 s."""
