@@ -17,7 +17,8 @@ it subscribes, so a client that connects after the start sees the current regime
 truth at once (Foxglove itself only shows what arrives after its subscription).
 
 Subprotocols: foxglove-sdk 0.30 serves ``foxglove.sdk.v1`` only (Foxglove app 2.x, Lichtblick
-with sdk support). ``serve`` fronts it with a small TCP relay (``_Relay``) on the public port that
+with sdk support). ``serve`` fronts it with a small TCP relay (flutter_sim/ros/ws_relay.py, a
+process of its own) on the public port that
 reads each client's WebSocket upgrade request: a request offering ``foxglove.sdk.v1`` goes to the
 SDK server unchanged; one offering only ``foxglove.websocket.v1`` (older Foxglove Studio,
 Lichtblick before its sdk support) is relayed with the subprotocol renamed both ways (the
@@ -28,7 +29,6 @@ says which subprotocols are served. docs/hardening.md.
 
 from __future__ import annotations
 
-import re
 import struct
 import time
 
@@ -40,7 +40,7 @@ LATCHED_DEPTH = 20
 #: 0.5 s of the three sample topics at 2 kHz: a relay hop or a busy core can take that long)
 BACKLOG = 8192
 #: the WebSocket subprotocols a view accepts (the first is the SDK server's own)
-SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
+from flutter_sim.ros.ws_relay import SUBPROTOCOLS  # noqa: E402
 
 #: the node's topics a view serves (relative names resolve in the namespace)
 VIEW_TOPICS = ("root_pitch", "tip_accel/", "sample_block", "inputs", "ground_truth", "regime",
@@ -66,121 +66,31 @@ def _stamp_ns(type_name: str, raw: bytes) -> int | None:
 
 
 class _Relay:
-    """A TCP relay on (host, port) in front of the SDK server on 127.0.0.1:upstream_port that
-    serves both subprotocols (see the module doc). One thread accepts; two per connection
-    copy bytes (the WebSocket frames are not touched, only the upgrade request and reply)."""
-
-    _HEADER = re.compile(rb"^sec-websocket-protocol:[ \t]*(.*?)\r\n", re.I | re.M)
+    """The relay (flutter_sim/ros/ws_relay.py) in a process of its own, so that copying the
+    frames never competes with the executor for this process's GIL: the listening socket on
+    (host, port) is made here (the port is known at once) and handed to it."""
 
     def __init__(self, host: str, port: int, upstream_port: int) -> None:
         import socket
-        import threading
+        import subprocess
+        import sys
 
-        self.upstream = ("127.0.0.1", int(upstream_port))
         self.sock = socket.create_server((host, int(port)))
         self.port = self.sock.getsockname()[1]
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._accept, name="flutter_sim_view_relay",
-                                        daemon=True)
-        self._thread.start()
+        fd = self.sock.fileno()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "flutter_sim.ros.ws_relay", str(fd), str(int(upstream_port))],
+            pass_fds=(fd,))
 
     def stop(self) -> None:
-        self._stop.set()
-        try:
-            self.sock.close()
-        except OSError:
-            pass
-
-    def _accept(self) -> None:
-        import threading
-
-        self.sock.settimeout(0.2)
-        while not self._stop.is_set():
+        if self.proc.poll() is None:
+            self.proc.terminate()
             try:
-                conn, _ = self.sock.accept()
-            except TimeoutError:
-                continue
-            except OSError:
-                return
-            threading.Thread(target=self._handle, args=(conn,), daemon=True).start()
-
-    @staticmethod
-    def _read_head(sock) -> tuple[bytes, bytes]:
-        """(the HTTP head up to and with the blank line, what came after it)."""
-        buf = b""
-        while b"\r\n\r\n" not in buf:
-            part = sock.recv(65536)
-            if not part:
-                raise ConnectionError("closed during the HTTP head")
-            buf += part
-            if len(buf) > 65536:
-                raise ConnectionError("HTTP head too long")
-        i = buf.index(b"\r\n\r\n") + 4
-        return buf[:i], buf[i:]
-
-    def _refuse(self, conn, offered: list[str]) -> None:
-        body = (f"flutter-sim view serves the Foxglove WebSocket subprotocols "
-                f"{', '.join(SUBPROTOCOLS)}; this client offered "
-                f"{', '.join(offered) if offered else 'none'}. Clients that work: Foxglove "
-                f"(app 2.x: foxglove.sdk.v1; Studio 1.x: foxglove.websocket.v1), Lichtblick, "
-                f"@foxglove/ws-protocol clients. docs/hardening.md\n").encode()
-        conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Type: text/plain; charset=utf-8\r\n"
-                     b"Content-Length: " + str(len(body)).encode() + b"\r\nConnection: close"
-                     b"\r\n\r\n" + body)
-
-    def _handle(self, conn) -> None:
-        import socket
-        import threading
-
-        up = None
-        try:
-            head, rest = self._read_head(conn)
-            m = self._HEADER.search(head)
-            offered = [p.strip() for p in m.group(1).decode("latin-1").split(",")] if m else []
-            if SUBPROTOCOLS[0] in offered:
-                rename = None
-            elif SUBPROTOCOLS[1] in offered:
-                rename = SUBPROTOCOLS[1]
-                head = self._HEADER.sub(b"Sec-WebSocket-Protocol: " + SUBPROTOCOLS[0].encode()
-                                        + b"\r\n", head, count=1)
-            else:
-                self._refuse(conn, offered)
-                return
-            up = socket.create_connection(self.upstream)
-            for sock in (conn, up):    # small frames at 2 kHz: no Nagle delay in the relay
-                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            up.sendall(head + rest)
-            reply, extra = self._read_head(up)
-            if rename is not None:
-                reply = self._HEADER.sub(b"Sec-WebSocket-Protocol: " + rename.encode() + b"\r\n",
-                                         reply, count=1)
-            conn.sendall(reply + extra)
-        except (OSError, ConnectionError):
-            for s in (conn, up):
-                if s is not None:
-                    s.close()
-            return
-
-        def pump(src, dst) -> None:
-            try:
-                while True:
-                    data = src.recv(1 << 16)
-                    if not data:
-                        break
-                    dst.sendall(data)
-            except OSError:
-                pass
-            finally:
-                for s in (src, dst):
-                    try:
-                        s.shutdown(socket.SHUT_RDWR)
-                    except OSError:
-                        pass
-
-        threading.Thread(target=pump, args=(up, conn), daemon=True).start()
-        pump(conn, up)
-        conn.close()
-        up.close()
+                self.proc.wait(5)
+            except Exception:
+                self.proc.kill()
+                self.proc.wait()
+        self.sock.close()
 
 
 def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
