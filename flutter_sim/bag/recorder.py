@@ -105,17 +105,43 @@ def summary_tail(data_end_pos: int, schemas: list[bytes], channels: list[bytes],
     groups = [(_OP_SCHEMA, b"".join(schemas)), (_OP_CHANNEL, b"".join(channels)),
               (_OP_STATISTICS, statistics), (_OP_CHUNK_INDEX, b"".join(chunk_indexes)),
               (_OP_METADATA_INDEX, b"".join(metadata_indexes))]
-    summary, offsets, pos = b"", b"", summary_start
+    parts, offsets, pos = [], [], summary_start
     for op, blob in groups:
         if not blob:
             continue
-        offsets += _record(_OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, pos, len(blob)))
-        summary += blob
+        offsets.append(_record(_OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, pos, len(blob))))
+        parts.append(blob)
         pos += len(blob)
     footer = struct.pack("<BQQQ", _OP_FOOTER, 20, summary_start, pos)
-    # the summary CRC covers summary + offsets + the footer up to the CRC field
-    crc = zlib.crc32(summary + offsets + footer)
-    return data_end + summary + offsets + footer + struct.pack("<I", crc) + MCAP_MAGIC
+    # the summary CRC covers summary + offsets + the footer up to the CRC field (one join:
+    # the tail grows with the chunk count, and is rebuilt at every flush)
+    body = b"".join(parts + offsets + [footer])
+    return b"".join([data_end, body, struct.pack("<I", zlib.crc32(body)), MCAP_MAGIC])
+
+
+def _fixed_mmap_threshold(threshold: int = 1 << 17) -> None:
+    """Fix glibc's mmap threshold (M_MMAP_THRESHOLD, 128 KiB; fixing it turns off the
+    dynamic adjustment). Why: the recorder allocates and frees large buffers of growing size
+    at every flush (chunks, and the summary tail, which grows with the chunk count). With the
+    dynamic threshold glibc raises the threshold after the first such free, serves the later
+    ones from the heap, and the heap fragments: the node's RSS grew ~20 MB/h on a recording
+    run and stayed flat without recording or with this threshold fixed (bench/bench_soak.py,
+    docs/hardening.md). Process-wide and harmless elsewhere (large blocks come from mmap and go
+    back to the system on free); a no-op off glibc."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if not name:
+        return
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    M_MMAP_THRESHOLD = -3
+    mallopt(M_MMAP_THRESHOLD, int(threshold))
 
 
 def statistics_record(channel_counts: Mapping[int, int], n_schemas: int, n_chunks: int,
@@ -183,6 +209,7 @@ class BagRecorder:
         self.path = self.bag_dir / self.mcap_name
         self.compression = compression
         self.flush_period_s = float(flush_period_s)
+        _fixed_mmap_threshold()   # no heap growth from the growing tail (see the function)
         self.chunk_bytes = int(chunk_bytes)
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self.ros_distro = ros_distro
