@@ -103,10 +103,13 @@ class InputBounds:
 
 def input_bounds(model, amplitude_bound_rad: float = DEFAULT_AMPLITUDE_BOUND_RAD) -> InputBounds:
     """The InputBounds of an AeroelasticModel (its root stiffness k_alpha, its Mach handling)
-    for the amplitude bound alpha_max [rad] of the run."""
+    for the amplitude bound alpha_max [rad] of the run (at most pi/2 is used)."""
     a = float(amplitude_bound_rad)
-    if not (math.isfinite(a) and a > 0.0):
-        raise ValueError(f"amplitude_bound_rad={amplitude_bound_rad!r} must be finite and > 0")
+    if not a > 0.0:
+        raise ValueError(f"amplitude_bound_rad={amplitude_bound_rad!r} must be > 0")
+    # a run without a bound (inf: the sweeps) takes inputs up to 90 deg, where any reading
+    # of a pitch angle ends
+    a = min(a, 0.5 * math.pi)
     k_alpha = float(model.basis.k_alpha)
     sound = getattr(model, "speed_of_sound_m_s", None)
     u_max = float(sound) if sound is not None and getattr(model, "matched", False) else AIRSPEED_MAX_M_S
