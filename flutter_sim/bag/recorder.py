@@ -119,6 +119,37 @@ def summary_tail(data_end_pos: int, schemas: list[bytes], channels: list[bytes],
     return b"".join([data_end, body, struct.pack("<I", zlib.crc32(body)), MCAP_MAGIC])
 
 
+_LIBC = None
+#: wall seconds between two malloc_trim calls of a recorder (see _fixed_mmap_threshold)
+TRIM_PERIOD_S = 30.0
+
+
+def _libc():
+    """glibc through ctypes, or None (another C library, or none found)."""
+    global _LIBC
+    if _LIBC is None:
+        import ctypes
+        import ctypes.util
+
+        name = ctypes.util.find_library("c")
+        try:
+            lib = ctypes.CDLL(name) if name else None
+            if lib is not None:
+                lib.mallopt.argtypes, lib.mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+                lib.malloc_trim.argtypes, lib.malloc_trim.restype = [ctypes.c_size_t], ctypes.c_int
+        except (OSError, AttributeError):
+            lib = None
+        _LIBC = lib if lib is not None else False
+    return _LIBC or None
+
+
+def _trim() -> None:
+    """Give the heap's free pages back to the system (glibc malloc_trim)."""
+    lib = _libc()
+    if lib is not None:
+        lib.malloc_trim(0)
+
+
 def _fixed_mmap_threshold(threshold: int = 1 << 17) -> None:
     """Fix glibc's mmap threshold (M_MMAP_THRESHOLD, 128 KiB; fixing it turns off the
     dynamic adjustment). Why: the recorder allocates and frees large buffers of growing size
@@ -127,21 +158,12 @@ def _fixed_mmap_threshold(threshold: int = 1 << 17) -> None:
     ones from the heap, and the heap fragments: the node's RSS grew ~20 MB/h on a recording
     run and stayed flat without recording or with this threshold fixed (bench/bench_soak.py,
     docs/hardening.md). Process-wide and harmless elsewhere (large blocks come from mmap and go
-    back to the system on free); a no-op off glibc."""
-    import ctypes
-    import ctypes.util
-
-    name = ctypes.util.find_library("c")
-    if not name:
-        return
-    try:
-        libc = ctypes.CDLL(name)
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):
-        return
-    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    M_MMAP_THRESHOLD = -3
-    mallopt(M_MMAP_THRESHOLD, int(threshold))
+    back to the system on free); a no-op off glibc. The free pages the heap already holds
+    (fragmented before the recorder started) go back with ``_trim`` every TRIM_PERIOD_S."""
+    lib = _libc()
+    if lib is not None:
+        M_MMAP_THRESHOLD = -3
+        lib.mallopt(M_MMAP_THRESHOLD, int(threshold))
 
 
 def statistics_record(channel_counts: Mapping[int, int], n_schemas: int, n_chunks: int,
@@ -210,6 +232,7 @@ class BagRecorder:
         self.compression = compression
         self.flush_period_s = float(flush_period_s)
         _fixed_mmap_threshold()   # no heap growth from the growing tail (see the function)
+        self._last_trim = time.monotonic()
         self.chunk_bytes = int(chunk_bytes)
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self.ros_distro = ros_distro
@@ -445,6 +468,9 @@ class BagRecorder:
         """Write the open chunk (if any), its message indexes and the tail indexing them; then
         refresh metadata.yaml."""
         self._last_flush = time.monotonic()
+        if self._last_flush - self._last_trim >= TRIM_PERIOD_S:
+            self._last_trim = self._last_flush
+            _trim()
         ch = self._chunk
         if ch.size == 0 or self.failed is not None:
             return
