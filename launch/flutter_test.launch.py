@@ -13,11 +13,13 @@ docs/monitor.md); the card's schedule API is flutter_sim.config.test_card.TestCa
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
+
+from flutter_sim.ros.launch_arguments import warn_unknown_arguments
 
 ARGUMENTS = [
     ("test_card", PathJoinSubstitution([FindPackageShare("flutter_sim"), "config", "test_cards",
@@ -26,6 +28,9 @@ ARGUMENTS = [
     ("record_dir", "runs", "directory that receives the plant's bag"),
     ("estimates_dir", "runs/estimates", "bag directory of the monitor's estimates"),
     ("air_density", "1.225", "air density for the monitor's flutter margin [kg/m^3]"),
+    ("dds_profile", PathJoinSubstitution([FindPackageShare("flutter_sim"), "config",
+                                          "fastdds_localhost.xml"]),
+     "Fast DDS XML profile of both nodes (default: localhost only)"),
 ]
 
 
@@ -49,4 +54,8 @@ def generate_launch_description():
             "air_density": ParameterValue(LaunchConfiguration("air_density"), value_type=float),
         }],
     )
-    return LaunchDescription([*args, plant, monitor])
+    # Fast DDS 2.14 (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE, Fast DDS 3 the FASTDDS_ one
+    profile = [SetEnvironmentVariable(var, LaunchConfiguration("dds_profile"))
+               for var in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")]
+    return LaunchDescription([warn_unknown_arguments([a[0] for a in ARGUMENTS]), *args,
+                              *profile, plant, monitor])

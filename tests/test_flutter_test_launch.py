@@ -18,7 +18,8 @@ from flutter_sim.monitor.estimates import ESTIMATE_COLUMNS
 REPO = Path(__file__).resolve().parents[1]
 JAZZY_API = {
     "launch": {"LaunchDescription"},
-    "launch.actions": {"DeclareLaunchArgument"},
+    "launch.actions": {"DeclareLaunchArgument", "SetEnvironmentVariable"},
+    "flutter_sim.ros.launch_arguments": {"warn_unknown_arguments"},
     "launch.substitutions": {"LaunchConfiguration", "PathJoinSubstitution"},
     "launch_ros.actions": {"Node"},
     "launch_ros.parameter_descriptions": {"ParameterValue"},

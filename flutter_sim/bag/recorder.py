@@ -105,17 +105,65 @@ def summary_tail(data_end_pos: int, schemas: list[bytes], channels: list[bytes],
     groups = [(_OP_SCHEMA, b"".join(schemas)), (_OP_CHANNEL, b"".join(channels)),
               (_OP_STATISTICS, statistics), (_OP_CHUNK_INDEX, b"".join(chunk_indexes)),
               (_OP_METADATA_INDEX, b"".join(metadata_indexes))]
-    summary, offsets, pos = b"", b"", summary_start
+    parts, offsets, pos = [], [], summary_start
     for op, blob in groups:
         if not blob:
             continue
-        offsets += _record(_OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, pos, len(blob)))
-        summary += blob
+        offsets.append(_record(_OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, pos, len(blob))))
+        parts.append(blob)
         pos += len(blob)
     footer = struct.pack("<BQQQ", _OP_FOOTER, 20, summary_start, pos)
-    # the summary CRC covers summary + offsets + the footer up to the CRC field
-    crc = zlib.crc32(summary + offsets + footer)
-    return data_end + summary + offsets + footer + struct.pack("<I", crc) + MCAP_MAGIC
+    # the summary CRC covers summary + offsets + the footer up to the CRC field (one join:
+    # the tail grows with the chunk count, and is rebuilt at every flush)
+    body = b"".join(parts + offsets + [footer])
+    return b"".join([data_end, body, struct.pack("<I", zlib.crc32(body)), MCAP_MAGIC])
+
+
+_LIBC = None
+#: wall seconds between two malloc_trim calls of a recorder (see _fixed_mmap_threshold)
+TRIM_PERIOD_S = 30.0
+
+
+def _libc():
+    """glibc through ctypes, or None (another C library, or none found)."""
+    global _LIBC
+    if _LIBC is None:
+        import ctypes
+        import ctypes.util
+
+        name = ctypes.util.find_library("c")
+        try:
+            lib = ctypes.CDLL(name) if name else None
+            if lib is not None:
+                lib.mallopt.argtypes, lib.mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+                lib.malloc_trim.argtypes, lib.malloc_trim.restype = [ctypes.c_size_t], ctypes.c_int
+        except (OSError, AttributeError):
+            lib = None
+        _LIBC = lib if lib is not None else False
+    return _LIBC or None
+
+
+def _trim() -> None:
+    """Give the heap's free pages back to the system (glibc malloc_trim)."""
+    lib = _libc()
+    if lib is not None:
+        lib.malloc_trim(0)
+
+
+def _fixed_mmap_threshold(threshold: int = 1 << 17) -> None:
+    """Fix glibc's mmap threshold (M_MMAP_THRESHOLD, 128 KiB; fixing it turns off the
+    dynamic adjustment). Why: the recorder allocates and frees large buffers of growing size
+    at every flush (chunks, and the summary tail, which grows with the chunk count). With the
+    dynamic threshold glibc raises the threshold after the first such free, serves the later
+    ones from the heap, and the heap fragments: the node's RSS grew ~20 MB/h on a recording
+    run and stayed flat without recording or with this threshold fixed (bench/bench_soak.py,
+    docs/hardening.md). Process-wide and harmless elsewhere (large blocks come from mmap and go
+    back to the system on free); a no-op off glibc. The free pages the heap already holds
+    (fragmented before the recorder started) go back with ``_trim`` every TRIM_PERIOD_S."""
+    lib = _libc()
+    if lib is not None:
+        M_MMAP_THRESHOLD = -3
+        lib.mallopt(M_MMAP_THRESHOLD, int(threshold))
 
 
 def statistics_record(channel_counts: Mapping[int, int], n_schemas: int, n_chunks: int,
@@ -183,6 +231,8 @@ class BagRecorder:
         self.path = self.bag_dir / self.mcap_name
         self.compression = compression
         self.flush_period_s = float(flush_period_s)
+        _fixed_mmap_threshold()   # no heap growth from the growing tail (see the function)
+        self._last_trim = time.monotonic()
         self.chunk_bytes = int(chunk_bytes)
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self.ros_distro = ros_distro
@@ -418,6 +468,9 @@ class BagRecorder:
         """Write the open chunk (if any), its message indexes and the tail indexing them; then
         refresh metadata.yaml."""
         self._last_flush = time.monotonic()
+        if self._last_flush - self._last_trim >= TRIM_PERIOD_S:
+            self._last_trim = self._last_flush
+            _trim()
         ch = self._chunk
         if ch.size == 0 or self.failed is not None:
             return
@@ -448,9 +501,32 @@ class BagRecorder:
             + struct.pack("<Q", len(index_bytes)) + _str(self.compression)
             + struct.pack("<QQ", len(data), len(raw)))
         self._chunk = _ChunkState()
+        before = self._snapshot()
         if self._append(chunk_rec + index_bytes, chunk_index=chunk_index, chunk_counts=ch.counts,
                         chunk_span=(ch.start, ch.end)):
-            self._write_metadata_yaml()  # right after the file: it lags by one flush at most
+            # right after the file: it lags by one flush at most. When the yaml cannot be
+            # written (the disk filled between the two), the chunk is taken back out of the
+            # MCAP, so that metadata.yaml and the file agree (issue 17: the yaml said 3491
+            # messages, the file held 3898, and readers that trust the yaml decoded one chunk
+            # less than the summary statistics counted)
+            self._write_metadata_yaml(rollback=before)
+
+    def _snapshot(self) -> tuple:
+        """What ``_rollback`` needs to put the file back to its last flush."""
+        return (self._pos, self._tail, list(self._chunk_indexes), list(self._metadata_indexes),
+                {t.name: t.flushed for t in self._topics.values()}, self._flushed_start_ns,
+                self._flushed_end_ns)
+
+    def _rollback(self, snap: tuple) -> None:
+        """Cut the file back to the flush of ``snap`` (its tail back at its end)."""
+        pos, tail, chunks, metas, flushed, start, end = snap
+        self._pwrite_all(tail, pos)
+        os.ftruncate(self._fd, pos + len(tail))
+        self._pos, self._tail = pos, tail
+        self._chunk_indexes, self._metadata_indexes = chunks, metas
+        for t in self._topics.values():
+            t.flushed = flushed.get(t.name, 0)
+        self._flushed_start_ns, self._flushed_end_ns = start, end
 
     # -- closing -----------------------------------------------------------------------------
     def close(self) -> None:
@@ -465,6 +541,9 @@ class BagRecorder:
             self.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(self._bag_info()),
                                           "ROS_DISTRO": self.ros_distro})
         if self.failed is not None:
+            # the file ends in the tail of its last complete flush: say so in the yaml too
+            # (it already does unless that flush's yaml write was the one that failed)
+            self._write_metadata_yaml(after_failure=True)
             return
         try:
             os.ftruncate(self._fd, self._pos + len(self._tail))
@@ -476,18 +555,47 @@ class BagRecorder:
         self._closed = True
         self._write_metadata_yaml()
 
-    def _write_metadata_yaml(self) -> None:
-        if self.failed is not None:
+    def _write_yaml_in_place(self, text: str) -> None:
+        """Overwrite metadata.yaml in its own blocks (no new inode: works on a full disk when
+        the text is not much longer; not atomic, so only the fallback)."""
+        target = self.bag_dir / "metadata.yaml"
+        with open(target, "r+b") as f:
+            f.write(text.encode())
+            f.truncate()
+            f.flush()
+            os.fsync(f.fileno())
+
+    def _write_metadata_yaml(self, rollback: tuple | None = None,
+                             after_failure: bool = False) -> None:
+        """metadata.yaml of what the file holds, atomically (a temp file renamed over it).
+        On a full disk: rewritten in place; if that fails too, ``rollback`` (a ``_snapshot``)
+        takes the last flush back out of the MCAP so the old yaml matches it, and the
+        recorder stops. ``after_failure``: the recorder has stopped; make the yaml match the
+        file if it can, silently (the failure was reported already)."""
+        if self.failed is not None and not after_failure:
             return
+        text = dump_yaml({"rosbag2_bagfile_information": self._bag_info()})
         tmp = self.bag_dir / ".metadata.yaml.tmp"
         try:
-            tmp.write_text(dump_yaml({"rosbag2_bagfile_information": self._bag_info()}))
+            tmp.write_text(text)
             os.replace(tmp, self.bag_dir / "metadata.yaml")  # atomic: never half a file
         except OSError as exc:
             try:
                 tmp.unlink()
             except OSError:
                 pass
+            try:
+                self._write_yaml_in_place(text)
+                return          # it matches the file; the next chunk's write will tell
+            except OSError:
+                pass
+            if after_failure:
+                return
+            if rollback is not None and not self._closed:
+                try:            # the old yaml describes the file again
+                    self._rollback(rollback)
+                except OSError:
+                    pass
             if self._closed:   # after close: the file is complete, only the yaml is stale
                 err = BagWriteError(f"writing {self.bag_dir / 'metadata.yaml'}: "
                                     f"{exc.strerror or exc}")

@@ -12,7 +12,8 @@ import sys
 
 #: subcommand modules, in the order ``--help`` lists them
 SUBCOMMANDS = ("modes", "aero", "rfa", "flutter", "simulate", "psd", "sweep", "lyapunov",
-               "bifurcation", "analyze", "replay", "validate", "view", "bdf", "monitor", "score")
+               "bifurcation", "analyze", "replay", "validate", "view", "layout", "bdf", "monitor",
+               "score")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -9,6 +9,22 @@ live view. The subscriptions take the publishers' reliability and durability and
 of 4000 messages, and run on rclpy's EventsExecutor (a plain executor cannot take 2 kHz on a
 busy machine). Log times are the header stamps (sim time) where a message has one, like the
 bag's.
+
+Latched topics (those whose publisher offers transient-local durability: regime,
+ground_truth, run_events) are latched here too: the view keeps their last messages (the last
+``LATCHED_DEPTH`` run events, the last message of the others) and sends them to a client when
+it subscribes, so a client that connects after the start sees the current regime and ground
+truth at once (Foxglove itself only shows what arrives after its subscription).
+
+Subprotocols: foxglove-sdk 0.30 serves ``foxglove.sdk.v1`` only (Foxglove app 2.x, Lichtblick
+with sdk support). ``serve`` fronts it with a small TCP relay (flutter_sim/ros/ws_relay.py, a
+process of its own) on the public port that
+reads each client's WebSocket upgrade request: a request offering ``foxglove.sdk.v1`` goes to the
+SDK server unchanged; one offering only ``foxglove.websocket.v1`` (older Foxglove Studio,
+Lichtblick before its sdk support) is relayed with the subprotocol renamed both ways (the
+messages of the two are the same ws-protocol JSON/binary frames for what the view uses:
+serverInfo, advertise, subscribe, messageData); anything else gets HTTP 400 with a body that
+says which subprotocols are served. docs/hardening.md.
 """
 
 from __future__ import annotations
@@ -16,7 +32,15 @@ from __future__ import annotations
 import struct
 import time
 
-__all__ = ["serve", "VIEW_TOPICS"]
+__all__ = ["serve", "VIEW_TOPICS", "LATCHED_DEPTH", "SUBPROTOCOLS"]
+
+#: run events a view keeps for late subscribers (the node's run_events history depth)
+LATCHED_DEPTH = 20
+#: messages the SDK server buffers per client before it drops the oldest (its default, 1024, is
+#: 0.5 s of the three sample topics at 2 kHz: a relay hop or a busy core can take that long)
+BACKLOG = 8192
+#: the WebSocket subprotocols a view accepts (the first is the SDK server's own)
+from flutter_sim.ros.ws_relay import SUBPROTOCOLS  # noqa: E402
 
 #: the node's topics a view serves (relative names resolve in the namespace)
 VIEW_TOPICS = ("root_pitch", "tip_accel/", "sample_block", "inputs", "ground_truth", "regime",
@@ -41,6 +65,34 @@ def _stamp_ns(type_name: str, raw: bytes) -> int | None:
     return None
 
 
+class _Relay:
+    """The relay (flutter_sim/ros/ws_relay.py) in a process of its own, so that copying the
+    frames never competes with the executor for this process's GIL: the listening socket on
+    (host, port) is made here (the port is known at once) and handed to it."""
+
+    def __init__(self, host: str, port: int, upstream_port: int) -> None:
+        import socket
+        import subprocess
+        import sys
+
+        self.sock = socket.create_server((host, int(port)))
+        self.port = self.sock.getsockname()[1]
+        fd = self.sock.fileno()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "flutter_sim.ros.ws_relay", str(fd), str(int(upstream_port))],
+            pass_fds=(fd,))
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(5)
+            except Exception:
+                self.proc.kill()
+                self.proc.wait()
+        self.sock.close()
+
+
 def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
           duration_s: float = 0.0, should_stop=lambda: False, on_ready=None) -> dict[str, int]:
     """Serve the live topics until ``duration_s`` (wall, 0 = until stopped) or should_stop();
@@ -53,10 +105,31 @@ def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
     from flutter_sim.ros import messages as m
     from flutter_sim.ros.replay import message_class
 
+    import collections
+    import threading
+
     node = Node("flutter_sim_view")
-    server = foxglove.start_server(name="flutter_sim", host=host, port=port)
     channels: dict[str, object] = {}
     counts: dict[str, int] = {}
+    latched: dict[str, collections.deque] = {}      # topic -> last (raw, log_time)
+    joins: collections.deque = collections.deque()  # (client id, topic) subscribed since
+    lock = threading.Lock()
+
+    class _Listener:
+        """Subscriptions arrive on the server's thread: queue them for the main loop."""
+
+        def on_subscribe(self, client, channel) -> None:
+            joins.append((client.id, channel.topic))
+
+    # the SDK server on a loopback port of its own, behind the relay on the public one
+    server = foxglove.start_server(name="flutter_sim", host="127.0.0.1", port=0,
+                                   server_listener=_Listener(),
+                                   message_backlog_size=BACKLOG)
+    try:
+        relay = _Relay(host, port, server.port)
+    except OSError:
+        server.stop()
+        raise
     executor = EventsExecutor()
     executor.add_node(node)
 
@@ -77,10 +150,19 @@ def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
         channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr")
         channels[topic] = channel
         counts[topic] = 0
+        keep = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        if keep:
+            latched[topic] = collections.deque(
+                maxlen=LATCHED_DEPTH if topic.endswith("run_events") else 1)
 
         def forward(raw: bytes, topic=topic, type_name=type_name, channel=channel) -> None:
             stamp = _stamp_ns(type_name, raw)
-            channel.log(bytes(raw), log_time=stamp if stamp is not None else time.time_ns())
+            t = stamp if stamp is not None else time.time_ns()
+            data = bytes(raw)
+            if keep:
+                with lock:
+                    latched[topic].append((data, t))
+            channel.log(data, log_time=t)
             counts[topic] += 1
 
         node.create_subscription(message_class(type_name), topic, forward, qos, raw=True)
@@ -90,18 +172,29 @@ def serve(*, namespace: str = "/", host: str = "127.0.0.1", port: int = 8765,
             if topic not in channels and _wanted(topic, namespace) and types:
                 add(topic, types[0])
 
+    def send_latched() -> None:
+        """The kept messages of a latched channel to each client that subscribed to it."""
+        while joins:
+            client_id, topic = joins.popleft()
+            with lock:
+                kept = list(latched.get(topic, ()))
+            for data, t in kept:
+                channels[topic].log(data, log_time=t, sink_id=client_id)
+
     try:
         discover()
         if on_ready is not None:
-            on_ready(server.port)
+            on_ready(relay.port)
         end = time.monotonic() + duration_s if duration_s > 0 else float("inf")
         next_discovery = time.monotonic() + 0.5
         while time.monotonic() < end and not should_stop():
             executor.spin_once(timeout_sec=0.05)
+            send_latched()
             if time.monotonic() >= next_discovery:
                 discover()
                 next_discovery = time.monotonic() + 0.5
     finally:
+        relay.stop()
         server.stop()
         executor.shutdown()
         node.destroy_node()
