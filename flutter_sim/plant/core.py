@@ -206,13 +206,19 @@ class Plant:
                                 int(self.p["turbulence_seed"]))
 
     # -- inputs --------------------------------------------------------------------------------
-    def set_command(self, delta_rad: float) -> None:
-        self.sim.set_command(float(delta_rad))
+    def set_command(self, delta_rad: float) -> float:
+        """The actuator command [rad], held from the next sample; clamped to the fin's bound
+        (dynamics.input_bounds). Returns the value applied."""
+        applied = self.sim.set_command(float(delta_rad))
         self._driven = self._driven or delta_rad != 0.0
+        return applied
 
-    def set_disturbance(self, moment_nm: float) -> None:
-        self.sim.set_hinge_disturbance(float(moment_nm))
+    def set_disturbance(self, moment_nm: float) -> float:
+        """The hinge-moment disturbance [N m], held from the next sample; clamped to the fin's
+        bound. Returns the value applied."""
+        applied = self.sim.set_hinge_disturbance(float(moment_nm))
         self._driven = self._driven or moment_nm != 0.0
+        return applied
 
     def fire_gust(self, gradient_m: float, amplitude_m_s: float):
         """A 1-cosine gust from the next sample (the Simulator's GustEvent; ValueError if
@@ -370,8 +376,8 @@ class Plant:
             self.queue.push(np.hstack([rows, inputs]))
             self.pending_pitch.append(np.asarray(block.pitch_rad[:k], dtype=float))
         self.pacer.advanced(k)
-        if block.diverged or k < len(block.time_s):
-            self.halted = True
+        if block.diverged or self.sim.stopped or k < len(block.time_s):
+            self.halted = True   # divergence, or a numerical fault (sim.fault says which)
         return k
 
     # -- the samples out -----------------------------------------------------------------------

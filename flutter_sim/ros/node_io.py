@@ -129,10 +129,17 @@ class NodeIO:
                                       f"(warned once)")
             self._bad_input_warned.add(topic)
 
+    def _clamped(self, topic: str, value: float, applied: float, unit: str) -> None:
+        if applied != value and topic + ":clamped" not in self._bad_input_warned:
+            self.get_logger().warning(f"{topic}: {value!r} {unit} is beyond what the fin can take; "
+                                      f"clamped to {applied:.6g} {unit} (dynamics.input_bounds; "
+                                      f"warned once)")
+            self._bad_input_warned.add(topic + ":clamped")
+
     def _on_command(self, msg) -> None:
         if not math.isfinite(msg.data):
             return self._bad_input("pitch_command", msg.data)
-        self.plant.set_command(msg.data)
+        self._clamped("pitch_command", msg.data, self.plant.set_command(msg.data), "rad")
         if self._awaiting_since is not None:
             self._lockstep_wait_s += time.monotonic() - self._awaiting_since
         self._awaiting_since = None
@@ -140,7 +147,8 @@ class NodeIO:
     def _on_disturbance(self, msg) -> None:
         if not math.isfinite(msg.data):
             return self._bad_input("hinge_moment_disturbance", msg.data)
-        self.plant.set_disturbance(msg.data)
+        self._clamped("hinge_moment_disturbance", msg.data, self.plant.set_disturbance(msg.data),
+                      "N m")
 
     # -- lockstep (command_wait_s) -------------------------------------------------------------
     def _lockstep_hold(self, now: float) -> bool:
