@@ -32,7 +32,8 @@ sample: the sample that holds one is integrated in exact sub-steps split at it. 
 velocity at the gust reference point is SampleBlock.gust_m_s.
 
 Airspeed ramp (``set_airspeed_target``): the airspeed moves toward its target at a rate
-[m/s per s], in quantised steps of AIRSPEED_QUANTUM_M_S, continuously in the state (the aero
+[m/s per s], in quantised steps of AIRSPEED_QUANTUM_M_S (rate x RAMP_MIN_DWELL_S above 2 m/s
+per s), continuously in the state (the aero
 lag states carry over); each step's propagator is cached, so a repeated ramp is cheap.
 """
 
@@ -60,6 +61,10 @@ __all__ = ["FlightCondition", "SensorBlock", "SampleBlock", "Simulator", "simula
 
 INTEGRATORS = ("exact", "reference")
 AIRSPEED_QUANTUM_M_S = 0.1     # airspeed step of a ramp [m/s]: 0.2 s apart at 0.5 m/s per s
+#: a ramp's steps are at least this far apart in sim time [s]: at rates above 2 m/s per s the
+#: step grows to rate x RAMP_MIN_DWELL_S, so a fast ramp builds at most 20 propagators per
+#: simulated second (at 95 m/s per s a 0.1 m/s grid built ~950 per second and stalled a node)
+RAMP_MIN_DWELL_S = 0.05
 PROPAGATOR_CACHE = 16          # propagators kept (least recently used dropped): a ramp's steps
 
 
@@ -730,7 +735,7 @@ class Simulator:
         tgt, rate = self._target_m_s, self._ramp_m_s2
         if rate <= 0.0 or u0 == tgt:
             return None
-        q = AIRSPEED_QUANTUM_M_S
+        q = max(AIRSPEED_QUANTUM_M_S, rate * RAMP_MIN_DWELL_S)
         step = math.copysign(rate * self.sample_period_s, tgt - u0)
         ideal = self._ramp_ideal + step * np.arange(1, n + 1)
         ideal = np.minimum(ideal, tgt) if tgt > u0 else np.maximum(ideal, tgt)

@@ -240,13 +240,6 @@ def _remember(c, pars, res) -> None:
             c.current[p.name] = p.value
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "today's node: set 331 of seed 17 (a restart with airspeed_rate 95 m/s per s toward 349 "
-    "m/s, dryden turbulence, a 4.3 kHz first-order actuator, factor 10) leaves the parameter "
-    "call unanswered for > 20 s and SIGINT unheeded for > 30 s: the Simulator builds a "
-    "propagator per 0.1 m/s ramp step (~950 per wall second here) inside one long batch, and "
-    "the node serves callbacks only between batches. Pacing is the plant branch's; the ramp "
-    "cost is noted for dynamics (report). Flip when fixed."))
 def test_random_parameter_sets_never_kill_or_fool_the_node(own_node):
     from flutter_sim.ros.parameters import PARAMETERS
 
