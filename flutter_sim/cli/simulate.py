@@ -133,6 +133,26 @@ def _check(args) -> None:
         raise ValueError(f"--disturbance-nm {args.disturbance_nm!r}: must be finite")
 
 
+def _amplitude_bound(args, model, alpha0, gap, command, disturbance, excitation) -> float:
+    """--bound-deg, or the one divergence bound (analysis.regimes.divergence_bound_rad:
+    50 x max(alpha0, s)) with alpha0 raised to the largest pitch the inputs impose (a commanded
+    or excited pitch, a disturbance over k_alpha): a forced run escapes only well beyond them."""
+    import numpy as np
+
+    from flutter_sim.analysis.regimes import divergence_bound_rad
+
+    if args.bound_deg is not None:
+        return math.radians(args.bound_deg)
+    imposed = [abs(alpha0)]
+    if command is not None:
+        imposed.append(float(np.max(np.abs(command))))
+    if disturbance is not None:
+        imposed.append(float(np.max(np.abs(disturbance))) / float(model.basis.k_alpha))
+    if excitation is not None:
+        imposed.append(math.radians(args.exc_amplitude_deg))
+    return divergence_bound_rad(max(imposed), gap)
+
+
 def read_command_csv(path, times_s, bounds=None):
     """(command (n,), disturbance (n,) or None) at the sample times from a CSV with a header
     time_s, command_rad[, disturbance_nm]: each row's value held from its time on (ZOH),
@@ -281,7 +301,6 @@ def run(args) -> int:
     from flutter_sim.config import load_fin_config
     from flutter_sim.dynamics.nonlinearity import Freeplay
     from flutter_sim.dynamics.simulator import FlightCondition, Simulator
-    from flutter_sim.analysis.regimes import divergence_bound_rad
     from flutter_sim.system import build_aeroelastic_model
 
     _check(args)
@@ -306,9 +325,10 @@ def run(args) -> int:
     if args.command_csv:
         from flutter_sim.dynamics.input_bounds import input_bounds
 
+        # what any pitch reading can take (90 deg); the run's own bound follows from the inputs
         command, disturbance = read_command_csv(
             args.command_csv, np.arange(n) / args.sample_rate,
-            bounds=input_bounds(model, math.radians(args.bound_deg)))
+            bounds=input_bounds(model, 0.5 * math.pi))
     excitation = None
     if args.excitation:
         freqs = None
@@ -332,8 +352,8 @@ def run(args) -> int:
     sim = Simulator(model, FlightCondition(args.airspeed, args.density, mach=model.mach_at(args.airspeed)), nl,
                     sample_rate_hz=args.sample_rate, initial_pitch_rad=alpha0,
                     structural_damping=args.damping,
-                    amplitude_bound_rad=(divergence_bound_rad(alpha0, gap) if args.bound_deg is None
-                                         else math.radians(args.bound_deg)),
+                    amplitude_bound_rad=_amplitude_bound(args, model, alpha0, gap, command,
+                                                         disturbance, excitation),
                     integrator=args.integrator, actuator=actuator)
     x0 = sim.state            # the initial state: lambda_1 runs along the same trajectory
     sim.set_excitation(excitation)
