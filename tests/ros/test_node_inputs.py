@@ -66,8 +66,11 @@ def run(tmp_path_factory):
         assert ros.spin_until(lambda: _truth_values(truths[-1])[1]["airspeed_m_s"] == RAMP[0],
                               90.0), log_text(proc)
         types = {str: Parameter.Type.STRING, float: Parameter.Type.DOUBLE}
-        assert all(r.successful for r in set_(*[Parameter(k, types[type(v)], v)
-                                                 for k, v in SINE.items()]))
+        # one atomic call: the non-atomic service sets each parameter on its own (ROS
+        # semantics), so a tick between two of them would arm the sine twice
+        res = ros.wait_future(params.set_parameters_atomically(
+            [Parameter(k, types[type(v)], v) for k, v in SINE.items()]))
+        assert res.result.successful, res.result.reason
         ros.spin_for(1.0)
         bad = set_(Parameter("excitation_type", Parameter.Type.STRING, "square"))
         out["refused"] = bad[0].reason
