@@ -13,7 +13,7 @@ from . import RosSide, latched_qos, log_text, start_node, stop_node, suite_domai
 DOMAIN = suite_domain(20)
 
 
-def _run(tmp_path, airspeed, duration):
+def _run(tmp_path, airspeed, duration, **extra):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from std_msgs.msg import String
 
@@ -31,7 +31,7 @@ def _run(tmp_path, airspeed, duration):
                 got["diag"].append((float(vals["sim_time_s"]), st.level, st.message, vals))
     n.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     proc = start_node(tmp_path, DOMAIN, {"airspeed": airspeed, "duration_s": duration,
-                                         "record": False})
+                                         "record": False, **extra})
     try:
         ros.spin_until(lambda: proc.poll() is not None, 120.0)
         ros.spin_for(0.5)
@@ -69,3 +69,17 @@ def test_divergent_and_error_only_with_the_halt(tmp_path):
     assert before and all(lvl == got["levels"]["WARN"] and msg == "lco" for lvl, msg, _ in before)
     assert float(before[-1][2]) == 1.0     # flagged as growing before the halt
     assert "divergent flutter at 145 m/s" in got["log"]
+
+
+@pytest.mark.parametrize("airspeed", [100.0, 120.0, 135.0])
+def test_linear_fin_in_turbulence_is_forced_never_chaotic(tmp_path, airspeed):
+    """Issue 15: a linear, stable fin driven by von Karman turbulence is a forced random
+    response, not chaos; the regime topic says ``forced`` (OK), and the diagnostics name what
+    the unforced system does (the node has no quiet twin yet: unforced_regime may be empty)."""
+    got = _run(tmp_path, airspeed, 3.0, freeplay_deg=0.0, turbulence_model="von_karman",
+               turbulence_sigma_m_s=1.0, turbulence_length_m=10.0)
+    assert got["regime"], got["log"][-2000:]
+    assert "chaotic" not in got["regime"] and got["regime"][-1] == "forced", got["regime"]
+    diags = [(lvl, msg, v) for _, lvl, msg, v in got["diag"]]
+    assert diags and all(msg == "forced" and lvl == got["levels"]["OK"] for lvl, msg, _ in diags)
+    assert all(v["forced"] == "true" for _, _, v in diags)
