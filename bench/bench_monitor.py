@@ -6,7 +6,7 @@ monitor beside a live sim_node at factor 1 (its lag).
 
 Prints, and writes to OUT (default docs/figures/monitor):
 * default_card.png / default_card.json / default_card.txt: ``flutter-sim score`` of the
-  default card (100-136 m/s, 20 s each, von Karman 1 m/s + 0.3 deg multisine) with the
+  default card (100-136 m/s, 20 s each, von Karman 1 m/s + 0.6 deg multisine) with the
   reference monitor: per point frequency / damping errors, the U_f predicted after each point
   and its interval;
 * freeplay_lco.json / .txt: the onset card's latency and false alarms;

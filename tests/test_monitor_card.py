@@ -2,7 +2,7 @@
 the recorded ground truth (issue 16 acceptance, on shortened cards; the full card is
 bench/bench_monitor.py):
 
-- the default card's points 116-128 m/s (20 s each, von Karman 1 m/s + 0.3 deg multisine):
+- the default card's points 116-128 m/s (20 s each, von Karman 1 m/s + 0.6 deg multisine):
   critical-mode frequency within 1 % and damping within 20 % (or 0.0005 absolute) of the
   ground truth at every point; the flutter speed predicted after 128 m/s (<= 130) within 3 %
   of the true 140.4 m/s, its interval covering it;

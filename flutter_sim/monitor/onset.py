@@ -8,11 +8,19 @@ before the frame, so a growth does not raise its own baseline). The alarm rises 
 band (the share of the frame's power within +-``band_hz`` of its spectral peak exceeds
 ``narrowband_min``), and falls when the RMS has stayed below the threshold for ``clear_s``.
 
-Why 2 x the 95th percentile: a damped mode in turbulence has a Rayleigh envelope (RMS sigma),
-whose 95th percentile is 2.45 sigma, so the threshold is 4.9 sigma: P = exp(-4.9^2 / 2) =
-6e-6, well under one false alarm per card of 10 points of 20 s at the longest envelope
-correlation time (1 / zeta omega = 0.7 s near flutter). A percentile and not the median: a
-periodic excitation (a Schroeder multisine sweeps its band once per period) drives the
+Why 3 x the 95th percentile: a damped mode in turbulence has a Rayleigh envelope (RMS sigma),
+whose 95th percentile is 2.45 sigma. Within a test point 2 x that (4.9 sigma, P = exp(-4.9^2 /
+2) = 6e-6) would do, but the baseline at a point's start is the previous point's, and a step
+toward the boundary raises the stationary level: on the freeplay card (von Karman, issue 15's
+exact filter) the 130 m/s frame RMS has twice the median of the 120 m/s one (damping lower, and
+the freeplay softens the pitch stiffness at amplitudes of a few half-gaps), and its frames
+reached 2.13 x the baseline: a false alarm at 2. Three times tolerates a level step of 1.5 at
+4.9 sigma (2 at 3.7 sigma); the growth above U_f crosses 3 x within 0.45 s of the point's
+start there (0.55 s with the ``consecutive`` frames), inside the 1 s of issue 16. Measured
+(flutter_sim/monitor/onset.py frames, the cards of config/test_cards/): the largest frame
+ratio at a damped point is 2.13 (freeplay card) and 1.93 (default card, 100-136 m/s, 0.3 deg).
+
+A percentile and not the median: a periodic excitation (a Schroeder multisine sweeps its band once per period) drives the
 resonance in short bursts, which the percentile takes into the baseline.
 """
 
@@ -32,7 +40,7 @@ class OnsetSettings:
     frame_s: float = 0.05
     baseline_s: float = 4.0
     guard_s: float = 1.0
-    ratio: float = 2.0
+    ratio: float = 3.0
     percentile: float = 95.0
     consecutive: int = 3
     narrowband_min: float = 0.5
