@@ -63,8 +63,11 @@ class Plant:
         self.run_sim_s = 0.0            # sim time taken in this run (every episode) [s]
         self.run_behind_episodes = 0    # falling-behind episodes of finished episodes
         self.run_slipped_s = 0.0
-        self._schedule: list[tuple[int, dict]] = []
+        self._schedule: list[tuple[int, dict, object]] = []
         self._flutter_cache: dict = {}
+        self.card = None                # flutter_sim.plant.test_card.CardRun when test_card is set
+        self._card_events: list = []    # card events held until their sample is published
+        self._user_duration_s = float(self.p.get("duration_s", 0.0))
         self.start_episode()
 
     # -- set-up --------------------------------------------------------------------------------
@@ -126,6 +129,10 @@ class Plant:
 
     def check(self, name: str, value) -> str | None:
         """A reason the model cannot take ``value`` for ``name`` (beyond the table's range)."""
+        if name == "test_card":
+            from flutter_sim.plant.test_card import check_card
+
+            return check_card(str(value), self.p)
         if name == "airspeed":
             try:  # matched Mach: the Mach number U / a must lie inside the aero tables
                 self.model.at_mach(self.model.mach_at(float(value)))
@@ -145,6 +152,8 @@ class Plant:
         was_lockstep = self.lockstep
         self.p.update(changed)
         kinds = {PARAMETERS[n].apply for n in changed}
+        if "duration_s" in changed and not self.p.get("test_card"):
+            self._user_duration_s = float(self.p["duration_s"])
         if "noise" in kinds:
             if "noise_seed" in changed:
                 self.rng = np.random.default_rng(self.p["noise_seed"])
@@ -168,19 +177,22 @@ class Plant:
                                   max(self.pacer.due_wall(now) - 1, 0))
         return changed
 
-    def schedule(self, changes_at: list[tuple[float, dict]]) -> None:
+    def schedule(self, changes_at: list[tuple]) -> None:
         """Queue setting changes at sim times of this episode [s]: each applies (as
         :meth:`apply`) at the first sample whose time is >= its time; integration splits its
         batches there, so the result does not depend on how the driver batches. Restart kinds
-        are refused (a schedule runs inside one episode)."""
+        are refused (a schedule runs inside one episode). An entry (t, changes, hook) also
+        calls hook(plant, sample_index) after its changes (a test card's point start)."""
         from flutter_sim.ros.parameters import PARAMETERS
 
-        for t, changes in changes_at:
+        for item in changes_at:
+            t, changes = item[0], item[1]
+            hook = item[2] if len(item) > 2 else None
             bad = [k for k in changes if PARAMETERS[k].apply in _RESTART_KINDS]
             if bad or not math.isfinite(t) or t < 0.0:
                 raise ValueError(f"schedule at {t!r} s: {', '.join(bad) or 'time'} cannot be "
                                  "scheduled (restart settings, or a time that is not >= 0)")
-            self._schedule.append((int(math.ceil(t * self.fs - 1e-9)), dict(changes)))
+            self._schedule.append((int(math.ceil(t * self.fs - 1e-9)), dict(changes), hook))
         self._schedule.sort(key=lambda item: item[0])
 
     def _apply_condition(self) -> None:
@@ -231,6 +243,7 @@ class Plant:
         if getattr(self, "pacer", None) is not None:
             self.run_behind_episodes += self.pacer.behind_episodes
             self.run_slipped_s += self.pacer.total_slipped_s
+        self._load_card()
         self.fs = int(self.p["sample_rate_hz"])
         self.queue = OutputQueue(len(self.channels), self.fs, self.fs // self.publish_rate_hz)
         self.sim = Simulator(self.model, self.condition(), self._nonlinearity(),
@@ -255,7 +268,33 @@ class Plant:
         self.episode_event = event
         self.restart_pending = None
         self._schedule = []
+        self._card_events = []
+        if self.card is not None:      # every episode flies the card from its first point
+            self.schedule(self.card.schedule(self.fs))
         self._last_take = time.monotonic()
+
+    def _load_card(self) -> None:
+        """test_card set: (re)load the card, take its run settings, and end the run at the
+        card's end (duration_s: this episode's start plus the card's length, or the user's
+        duration_s if sooner). Empty: no card, the user's duration_s back."""
+        path = str(self.p.get("test_card", "") or "")
+        if not path:
+            if self.card is not None:
+                self.p["duration_s"] = self._user_duration_s
+            self.card = None
+            return
+        from flutter_sim.plant.test_card import load_card_run
+
+        if self.card is None or self.card.path != path:
+            self.card = load_card_run(path)
+            self.logs.append(("info", f"test card {self.card.card.name!r} ({path}): "
+                              f"{len(self.card.steps)} points, {self.card.length_s:g} s; "
+                              f"freeplay_deg, air_density, sample_rate_hz, airspeed, "
+                              f"turbulence and excitation follow the card"))
+        self.p.update(self.card.episode_settings())
+        end = self.run_sim_s + self.card.length_s
+        user = self._user_duration_s
+        self.p["duration_s"] = min(end, user) if user > 0.0 else end
 
     @property
     def integrated(self) -> int:
@@ -300,6 +339,16 @@ class Plant:
                                     self.published)
         return paused
 
+    def _resume_after(self, paused: float, clock_now_ns=None) -> None:
+        if self.external or self.stamps is None or paused < 0.01:
+            return
+        self.pacer.anchor(time.monotonic(), self.published)
+        now_ns = clock_now_ns() if clock_now_ns is not None else None
+        if now_ns is not None and not self.p["publish_clock"]:
+            last = self.stamps.stamp(self.published - 1) if self.published else -1
+            self.stamps = StampBase(self.fs, max(now_ns, last + 10**9 // self.fs),
+                                    self.published)
+
     def lead(self) -> int:
         """Samples integrated ahead of the clock: the filter's half length plus one chunk;
         none in lockstep."""
@@ -330,10 +379,13 @@ class Plant:
         while self.pacer.integrated < target and not self.halted:
             i = self.pacer.integrated
             if self._schedule and self._schedule[0][0] <= i:
-                _, changes = self._schedule.pop(0)
+                _, changes, hook = self._schedule.pop(0)
                 changed = self.apply(changes)
-                if changed:
+                if changed and hook is None:
                     self.events.append(("parameters", {"changed": changed, "scheduled": True}))
+                if hook is not None:
+                    hook(self, i)
+                    self._hooked = True
                 continue
             stop = (i // c + 1) * c
             if self._schedule:
@@ -372,7 +424,28 @@ class Plant:
         self.pacer.advanced(k)
         if block.diverged or k < len(block.time_s):
             self.halted = True
+            if self.card is not None:   # the knock-off: the point and the card end here
+                self.card.diverged(self, max(self.pacer.integrated - 1, 0))
         return k
+
+    def _release_card_events(self) -> None:
+        """Card events whose sample has been published (its stamp is final) go to
+        ``events`` with time_s (ROS time of the sample) and sim_time_s; all of them once the
+        plant halted (its samples are flushed at once)."""
+        if self.card is None:
+            return
+        for kind, extra in [e for e in self.events if "sample_index" in e[1]]:
+            self._card_events.append((kind, extra))
+        self.events = [e for e in self.events if "sample_index" not in e[1]]
+        keep = []
+        for kind, extra in self._card_events:
+            i = extra["sample_index"]
+            if self.stamps is not None and (i < self.published or self.halted):
+                extra = dict(extra, time_s=self.stamps.stamp(i) * 1e-9, sim_time_s=i / self.fs)
+                self.events.append((kind, extra))
+            else:
+                keep.append((kind, extra))
+        self._card_events = keep
 
     # -- the samples out -----------------------------------------------------------------------
     def take(self, due: int, flush: bool = False, cap: int | None = None) -> Due:
@@ -434,14 +507,24 @@ class Plant:
         # integrate in batches of at least half the lead (per-call cost), or to the end
         if n > 0 and (n >= max(min(lead // 2, self.pacer.limit()), 1)
                       or self.pacer.integrated + n == end or self.pacer.integrated < due):
+            self._hooked = False
+            t0 = time.monotonic()
             self.integrate(n)
+            if self._hooked and not self.halted:
+                # a card point started: the Simulator rebuilt its propagators at the new
+                # airspeed inside this call; a pause (as rewarm after a live change), not
+                # falling behind
+                self._resume_after(time.monotonic() - t0, clock_now_ns)
             if self.halted:
+                self._release_card_events()
                 return None
         due = min(due, self.pacer.integrated)
         if due > 0 and not (end is not None and due >= end):
             m = self.queue.decimation
             due = ((due - 1) // m) * m + 1      # the clock steps by output samples
-        return self.take(due, cap=self._cap())
+        got = self.take(due, cap=self._cap())
+        self._release_card_events()
+        return got
 
     def _cap(self) -> int | None:
         """At most twice the outputs due over the wall time since the last take (one tick

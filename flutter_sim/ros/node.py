@@ -95,6 +95,7 @@ class SimNode(NodeIO, Node):
             self.get_logger().info(f"recording to {self.recorder.bag_dir}")
         self.create_service(Trigger, "~/reset", self._locked(self._on_reset))
         self.create_service(Trigger, "~/fire_gust", self._locked(self._on_fire_gust))
+        self.create_service(Trigger, "~/run_test_card", self._locked(self._on_run_test_card))
         self._bad_input_warned: set[str] = set()
         self.create_subscription(Float64, "pitch_command", self._locked(self._on_command), 10)
         self.create_subscription(Float64, "hinge_moment_disturbance",

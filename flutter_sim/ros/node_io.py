@@ -123,6 +123,26 @@ class NodeIO:
                             f"{g.start_s:.6f} s, lasting {g.duration_s(u):.6f} s")
         return response
 
+    def _on_run_test_card(self, request, response):
+        """~/run_test_card (std_srvs/Trigger): fly the card of the ``test_card`` parameter
+        from its first point (a new episode; run_events card_start, point_start, ...)."""
+        path = str(self.p.get("test_card", "") or "")
+        if not path:
+            response.success = False
+            response.message = ("run_test_card refused: the test_card parameter is empty (set "
+                                "it to a card YAML: ros2 param set <node> test_card PATH)")
+            return response
+        reason = self.plant.check("test_card", path)
+        if reason:
+            response.success, response.message = False, f"run_test_card refused: {reason}"
+            return response
+        self._episode("test_card", test_card=path)
+        card = self.plant.card
+        response.success = True
+        response.message = (f"flying test card {card.card.name!r} ({path}): "
+                            f"{len(card.steps)} points, {card.length_s:g} s of sim time")
+        return response
+
     def _bad_input(self, topic: str, value) -> None:
         if topic not in self._bad_input_warned:   # once per topic
             self.get_logger().warning(f"{topic}: ignored the non-finite value {value!r} "

@@ -154,6 +154,13 @@ PARAMETERS: dict[str, ParameterSpec] = {p.name: p for p in [
     ParameterSpec("gust_gradient_m", float, 1.0,
                   "1-cosine gust of the ~/fire_gust service: gradient distance H (the gust "
                   "rises over H and falls over H)", "m", 0.01, 1.0e3),
+    ParameterSpec("test_card", str, "",
+                  "test card YAML to fly (config/test_cards/, docs/monitor.md): each point's "
+                  "airspeed, turbulence and excitation at its sim time, run_events point_start/"
+                  "point_end/card_end, the run ends with the card (and halts at a divergence); "
+                  "the card sets freeplay_deg, air_density, sample_rate_hz, airspeed; a change "
+                  "restarts the run flying the new card, ~/run_test_card flies it again; empty "
+                  "= no card", "", apply="restart"),
     ParameterSpec("gust_amplitude_m_s", float, 1.0,
                   "1-cosine gust of the ~/fire_gust service: peak vertical velocity w0", "m/s",
                   -50.0, 50.0),

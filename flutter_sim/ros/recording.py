@@ -44,6 +44,8 @@ def open_bag(node, plant, out, params: dict, time_mode: str):
         "yaml": yaml.safe_dump(plant.fin_mapping, sort_keys=False),
         "path": str(plant.fin_path), "digest": plant.model.digest})
     rec.add_metadata("flutter_sim.parameters", {k: json.dumps(v) for k, v in params.items()})
+    if getattr(plant, "card", None) is not None:   # the card flown: name, file, schedule
+        rec.add_metadata("flutter_sim.test_card", plant.card.metadata())
     rec.add_metadata("flutter_sim.node", {
         "name": node.get_fully_qualified_name(), "sensors": json.dumps(plant.sensor_names),
         "topics": json.dumps(out.topic_names()), "time_source": time_mode,
