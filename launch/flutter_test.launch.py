@@ -8,8 +8,8 @@ Afterwards grade the run with
 
     flutter-sim score runs/<run bag> runs/estimates --plot score.png --json-out score.json
 
-The sim_node ``test_card`` parameter comes with the plant branch's card hook-up (see
-docs/monitor.md); the card's schedule API is flutter_sim.config.test_card.TestCard.schedule().
+sim_node flies the card of its ``test_card`` parameter (flutter_sim/plant/test_card.py) and
+exits at the card's end, its bag closed (docs/monitor.md, "sim_node flies a card").
 """
 
 from launch import LaunchDescription
