@@ -43,6 +43,10 @@ def test_launch_file_starts_plant_and_monitor():
             nodes[kw["executable"].value] = params
     assert set(nodes) == {"sim_node", "flutter_monitor"} and set(nodes) <= scripts
     assert nodes["flutter_monitor"] <= MONITOR_PARAMETERS
+    from flutter_sim.ros.parameters import PARAMETERS
+
+    # every sim_node parameter the launch sets is one sim_node declares (test_card included)
+    assert "test_card" in nodes["sim_node"] and nodes["sim_node"] <= set(PARAMETERS)
     src_mon = (REPO / "flutter_sim" / "ros" / "monitor_node.py").read_text()
     for p in MONITOR_PARAMETERS:
         assert f'declare_parameter("{p}"' in src_mon
