@@ -14,7 +14,8 @@ DDS domain + 28 / + 29, recording a real MCAP bag read back by rosbags.
 - A card whose second point is above the flutter speed (150 m/s > U_f 140.4 m/s, 0.05 deg
   freeplay): the point diverges, the card is knocked off (point_end diverged, card_end
   'diverged'), nothing of a later point is flown, the plant halts (sample_block stops far
-  short of the card's length).
+  short of the card's length); ``~/run_test_card`` (std_srvs/Trigger) then flies the card again
+  from its first point (a second card_start, the 130 m/s point from sim time 0).
 
 Timing margins (a CPU burner on one core): the node runs at factor 1 (9 s of card); waits
 are 120 s for the model build plus the card; nothing here depends on wall-clock pacing (the
@@ -30,7 +31,7 @@ import numpy as np
 import pytest
 import yaml
 
-from . import log_text, only_bag, sample_block_rows, start_node, stop_node, suite_domain
+from . import RosSide, log_text, only_bag, sample_block_rows, start_node, stop_node, suite_domain
 
 FLUTTER_SIM = Path(sys.executable).parent / "flutter-sim"
 FS = 2000
@@ -169,17 +170,38 @@ def test_a_diverging_point_ends_the_card(tmp_path):
             time.sleep(0.5)
         assert "divergent flutter" in log_text(proc), log_text(proc)[-3000:]
         time.sleep(1.0)     # halted: nothing more is integrated
+        # ~/run_test_card flies the card again from its first point (a new episode)
+        from std_srvs.srv import Trigger
+
+        ros = RosSide(suite_domain(29))
+        try:
+            cli = ros.node.create_client(Trigger, "/sim_node/run_test_card")
+            assert ros.spin_until(cli.service_is_ready, 30.0)
+            reply = ros.wait_future(cli.call_async(Trigger.Request()), 30.0)
+            assert reply.success and "node_diverging" in reply.message, reply.message
+            ros.spin_for(1.0)
+        finally:
+            ros.close()
     finally:
         assert stop_node(proc) == 0, log_text(proc)[-3000:]
     bag = only_bag(tmp_path / "runs")
-    ev = [e for e in _events(bag) if e["event"] in ("card_start", "point_start", "point_end",
-                                                    "card_end")]
+    ev_all = [e for e in _events(bag) if e["event"] in ("card_start", "point_start", "point_end",
+                                                        "card_end")]
+    # the second flight (the service's): card_start, then the 130 m/s point from sample 0
+    k = [i for i, e in enumerate(ev_all) if e["event"] == "card_start"]
+    assert len(k) == 2, ev_all
+    again = ev_all[k[1]:]
+    assert [e["event"] for e in again[:2]] == ["card_start", "point_start"], again
+    assert again[1]["airspeed_m_s"] == 130.0 and again[1]["sim_time_s"] == 0.0
+    ev = ev_all[:k[1]]
     assert [e["event"] for e in ev] == ["card_start", "point_start", "point_end",
                                         "point_start", "point_end", "card_end"], ev
     assert ev[-2]["diverged"] and ev[-2]["airspeed_m_s"] == 150.0
     assert ev[-1]["reason"] == "diverged" and ev[-1]["point"] == 1
-    _, col = _samples(bag)
-    t = col["sim_time_s"]
+    stamps, col = _samples(bag)
+    first = stamps * 1e-9 <= ev[-1]["time_s"] + 1e-9        # the first flight's samples
+    t = col["sim_time_s"][first]
     # halted inside the 150 m/s point (2 s to 22 s), never reaching the 120 m/s point
     assert 2.0 < t[-1] < 22.0 and t[-1] == pytest.approx(ev[-1]["sim_time_s"], abs=1e-9)
-    assert np.all(col["inputs.airspeed_m_s"][t >= 2.0] == 150.0)
+    assert np.all(col["inputs.airspeed_m_s"][first][t >= 2.0] == 150.0)
+    assert np.all(col["inputs.airspeed_m_s"][~first] == 130.0)   # the second flight's 1 s
