@@ -27,6 +27,7 @@ import time
 
 from flutter_sim.cli import options
 from flutter_sim.dynamics.gusts import TURBULENCE_MODELS
+from flutter_sim.plant.outputs import INPUT_COLUMNS
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -85,7 +86,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--actuator-damping", type=float, default=0.7, metavar="ZETA")
     g.add_argument("--actuator-rate-limit-deg-s", type=float, default=math.inf, metavar="R")
     g.add_argument("--actuator-position-limit-deg", type=float, default=math.inf, metavar="P")
+    p.add_argument("--noise-std", type=float, default=0.0, metavar="SIGMA",
+                   help="white sensor noise on the sample_block rows of --npz, in each "
+                        "channel's SI unit (the node's noise_std; default 0)")
+    p.add_argument("--noise-seed", type=int, default=0, metavar="N",
+                   help="seed of the sensor noise (the node's noise_seed; default 0)")
     p.add_argument("--out", metavar="run.csv", help="write the samples as CSV")
+    p.add_argument("--npz", metavar="run.npz",
+                   help="write the samples as the node's sample_block (float64, noise in)")
     p.add_argument("--plot", metavar="run.png", help="pitch, tip displacement, phase portrait")
     p.add_argument("--json", action="store_true", help="print JSON")
     from flutter_sim.cli import test_card
@@ -129,6 +137,10 @@ def _check(args) -> None:
     if args.airspeed_rate is not None and not (math.isfinite(args.airspeed_rate)
                                                and args.airspeed_rate > 0.0):
         raise ValueError(f"--airspeed-rate {args.airspeed_rate!r}: must be finite and > 0")
+    if not (math.isfinite(args.noise_std) and args.noise_std >= 0.0):
+        raise ValueError(f"--noise-std {args.noise_std!r}: must be finite and >= 0")
+    if args.noise_seed < 0:
+        raise ValueError(f"--noise-seed {args.noise_seed!r}: must be >= 0")
     if not math.isfinite(args.disturbance_nm):
         raise ValueError(f"--disturbance-nm {args.disturbance_nm!r}: must be finite")
 
@@ -137,6 +149,15 @@ def read_command_csv(path, times_s):
     """(command (n,), disturbance (n,) or None) at the sample times from a CSV with a header
     time_s, command_rad[, disturbance_nm]: each row's value held from its time on (ZOH),
     zero before the first row."""
+    from flutter_sim.plant.core import held
+
+    t, cmd, dist = read_command_rows(path)
+    return held(t, cmd, times_s), (None if dist is None else held(t, dist, times_s))
+
+
+def read_command_rows(path):
+    """(time_s (m,), command_rad (m,), disturbance_nm (m,) or None) from a CSV with a header
+    time_s, command_rad[, disturbance_nm], times increasing."""
     import numpy as np
 
     try:
@@ -155,12 +176,7 @@ def read_command_csv(path, times_s):
         bad = int(np.argmax(np.diff(t) <= 0.0)) + 1
         raise ValueError(f"--command-csv {path}: time_s {t[bad]!r} (row {bad + 1}) "
                          f"does not increase")
-    idx = np.searchsorted(t, np.asarray(times_s) + 1e-12, side="right") - 1
-
-    def held(col):
-        return np.where(idx >= 0, col[np.maximum(idx, 0)], 0.0)
-
-    return held(data[:, 1]), (held(data[:, 2]) if len(header) == 3 else None)
+    return t, data[:, 1], (data[:, 2] if len(header) == 3 else None)
 
 
 def parse_gust(text: str) -> tuple[float, float, float]:
@@ -196,6 +212,92 @@ def write_csv(path, block) -> str:
         names.append("gust_m_s")
     data = np.column_stack(cols) if len(block) else np.zeros((0, len(cols)))
     np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+    return str(path)
+
+
+def plant_settings(args, model) -> dict:
+    """The plant settings (flutter_sim.plant.Plant: the node's parameters plus
+    OFFLINE_SETTINGS) of the simulate options ``args`` (checked), for ``model``."""
+    from flutter_sim.ros.parameters import defaults
+
+    fs = float(args.sample_rate)
+    if fs != int(fs):
+        raise ValueError(f"--sample-rate {args.sample_rate!r}: must be a whole number of Hz")
+    p = defaults()
+    p.update(airspeed=float(args.airspeed), air_density=float(args.density),
+             freeplay_deg=float(args.freeplay_deg), initial_pitch_deg=float(args.alpha0_deg),
+             modal_damping_ratio=float(model.modal_damping_ratio if args.damping is None
+                                       else args.damping),
+             sample_rate_hz=int(fs), publish_rate_hz=int(fs), duration_s=0.0,
+             real_time_factor=1.0, noise_std=float(args.noise_std),
+             noise_seed=int(args.noise_seed), record=False, fin_config=args.config or "",
+             basis=args.basis, turbulence_model=args.turbulence,
+             turbulence_sigma_m_s=float(args.sigma), turbulence_length_m=float(args.length),
+             turbulence_seed=int(args.seed), excitation_type="none",
+             airspeed_rate=float(args.airspeed_rate or 0.0),
+             actuator_bandwidth_hz=(100.0 if args.actuator_bandwidth_hz is None
+                                    else float(args.actuator_bandwidth_hz)),
+             actuator_order=int(args.actuator_order),
+             actuator_damping_ratio=float(args.actuator_damping),
+             actuator_rate_limit_deg_s=(float(args.actuator_rate_limit_deg_s)
+                                        if math.isfinite(args.actuator_rate_limit_deg_s) else 0.0),
+             actuator_position_limit_deg=(float(args.actuator_position_limit_deg)
+                                          if math.isfinite(args.actuator_position_limit_deg)
+                                          else 0.0))
+    profile = None
+    if args.command_csv:
+        t, cmd, dist = read_command_rows(args.command_csv)
+        profile = (t, cmd, dist)
+    spec = None
+    if args.excitation:
+        freqs = None
+        if args.exc_frequencies_hz:
+            try:
+                freqs = [float(v) for v in args.exc_frequencies_hz.split(",")]
+            except ValueError as exc:
+                raise ValueError(f"--exc-frequencies-hz {args.exc_frequencies_hz!r}: "
+                                 f"{exc}") from exc
+        spec = dict(kind=args.excitation, amplitude_rad=math.radians(args.exc_amplitude_deg),
+                    f0_hz=args.exc_f0_hz, f1_hz=args.exc_f1_hz, start_s=args.exc_start_s,
+                    duration_s=args.exc_duration_s, frequencies_hz=freqs)
+        from flutter_sim.dynamics.excitation import make_excitation
+
+        make_excitation(**spec)   # a bad option combination fails here, naming it
+    p.update(integrator=args.integrator, preload_deg=float(args.preload_deg),
+             amplitude_bound_deg=float(args.bound_deg or 0.0),
+             actuator=bool(profile is not None or spec is not None
+                           or args.actuator_bandwidth_hz is not None),
+             excitation_spec=spec, command_profile=profile, record_blocks=True)
+    return p
+
+
+def _first(block, n: int, diverged: bool):
+    """The first n samples of a SampleBlock (diverged as given)."""
+    import dataclasses
+
+    def cut(a):
+        return a[:n] if len(a) else a
+
+    sensors = {k: type(v)(**{f: cut(x) for f, x in vars(v).items()})
+               for k, v in block.sensors.items()}
+    fields = {f.name: cut(getattr(block, f.name)) for f in dataclasses.fields(block)
+              if f.name not in ("sensors", "diverged")}
+    return type(block)(**fields, sensors=sensors, diverged=diverged)
+
+
+def write_sample_block(path, plant, n: int) -> str:
+    """The run's samples as the node publishes them on ``sample_block`` (every sample, the
+    sensor noise in, float64): an NPZ with ``rows`` (n, columns), ``columns`` (names: the
+    sample_block layout's labels without sim_time_s) and ``sim_time_s`` (n,)."""
+    import numpy as np
+
+    plant.anchor(0)
+    got = plant.take(n, flush=True)
+    rows = (np.concatenate([b[0] for b in got.blocks]) if got.blocks
+            else np.zeros((0, len(plant.channels) + len(INPUT_COLUMNS))))
+    first = got.blocks[0][1] if got.blocks else 0
+    np.savez(path, rows=rows, columns=np.array(plant.channels + list(INPUT_COLUMNS)),
+             sim_time_s=(first + np.arange(rows.shape[0])) / plant.fs)
     return str(path)
 
 
@@ -249,9 +351,6 @@ def run(args) -> int:
     if args.airspeed is None:
         raise ValueError("--airspeed U is required (or --test-card F)")
     from flutter_sim.config import load_fin_config
-    from flutter_sim.dynamics.nonlinearity import Freeplay
-    from flutter_sim.dynamics.simulator import FlightCondition, Simulator
-    from flutter_sim.analysis.regimes import divergence_bound_rad
     from flutter_sim.system import build_aeroelastic_model
 
     _check(args)
@@ -265,55 +364,32 @@ def run(args) -> int:
     model = build_aeroelastic_model(cfg, args.basis, n_modes=args.modes)
     gap = math.radians(args.freeplay_deg)
     alpha0 = math.radians(args.alpha0_deg)
-    nl = Freeplay(model.basis.k_alpha, gap, preload_rad=math.radians(args.preload_deg))
-    import numpy as np
-
-    from flutter_sim.dynamics.actuator import Actuator
-    from flutter_sim.dynamics.excitation import make_excitation
-
+    settings = plant_settings(args, model)
     n = int(round(args.duration * args.sample_rate)) + 1
-    command = disturbance = None
-    if args.command_csv:
-        command, disturbance = read_command_csv(args.command_csv,
-                                                np.arange(n) / args.sample_rate)
-    excitation = None
-    if args.excitation:
-        freqs = None
-        if args.exc_frequencies_hz:
-            try:
-                freqs = [float(v) for v in args.exc_frequencies_hz.split(",")]
-            except ValueError as exc:
-                raise ValueError(f"--exc-frequencies-hz {args.exc_frequencies_hz!r}: "
-                                 f"{exc}") from exc
-        excitation = make_excitation(args.excitation, math.radians(args.exc_amplitude_deg),
-                                     args.exc_f0_hz, args.exc_f1_hz, args.exc_start_s,
-                                     args.exc_duration_s, freqs)
-    actuator = None
-    if command is not None or excitation is not None or args.actuator_bandwidth_hz is not None:
-        actuator = Actuator(
-            bandwidth_hz=100.0 if args.actuator_bandwidth_hz is None else args.actuator_bandwidth_hz,
-            order=args.actuator_order, damping_ratio=args.actuator_damping,
-            rate_limit_rad_s=math.radians(args.actuator_rate_limit_deg_s),
-            position_limit_rad=math.radians(args.actuator_position_limit_deg))
     t0 = time.perf_counter()
-    sim = Simulator(model, FlightCondition(args.airspeed, args.density, mach=model.mach_at(args.airspeed)), nl,
-                    sample_rate_hz=args.sample_rate, initial_pitch_rad=alpha0,
-                    structural_damping=args.damping,
-                    amplitude_bound_rad=(divergence_bound_rad(alpha0, gap) if args.bound_deg is None
-                                         else math.radians(args.bound_deg)),
-                    integrator=args.integrator, actuator=actuator)
+    from flutter_sim.plant import Plant
+
+    # the node's plant, stepped offline in the same chunks (a node run with these settings
+    # gives the same samples: tests/ros/test_node_simulate.py)
+    plant = Plant(settings, model=model, warm=False)
+    sim = plant.sim
     x0 = sim.state            # the initial state: lambda_1 runs along the same trajectory
-    sim.set_excitation(excitation)
-    sim.set_hinge_disturbance(args.disturbance_nm)
-    if args.airspeed_rate is not None:
-        sim.set_airspeed_target(args.airspeed_target, args.airspeed_rate)
-    if args.turbulence != "none":
-        sim.set_turbulence(args.turbulence, args.sigma, args.length, args.seed)
+    nl = plant._nonlinearity()
+    if args.disturbance_nm != 0.0:
+        plant.set_disturbance(args.disturbance_nm)
+    if args.airspeed_rate is not None:   # from --airspeed toward the target (a live change)
+        plant.apply({"airspeed": float(args.airspeed_target)})
     gust = parse_gust(args.gust_1cos) if args.gust_1cos else None
     if gust is not None:
-        sim.fire_gust(*gust)
-    block = sim.advance(n, command=command, disturbance=disturbance)
+        plant.fire_gust(*gust)
+    plant.integrate(n)       # to the chunk boundary at or past n
+    record = plant.record()
+    diverged = plant.halted and len(record) <= n
+    block = _first(record, n, diverged)
     wall = time.perf_counter() - t0
+    command = settings["command_profile"]
+    excitation = sim.excitation
+    actuator = sim.actuator
     forced = bool(command is not None or excitation is not None or args.turbulence != "none"
                   or gust is not None or args.disturbance_nm != 0.0
                   or args.airspeed_rate is not None)
@@ -367,6 +443,8 @@ def run(args) -> int:
     }
     if clamped:  # the classified signal is a displacement [m], not a pitch
         out["amplitude_m"] = out.pop("amplitude_deg") * math.pi / 180.0
+    if args.npz:
+        out["npz"] = write_sample_block(args.npz, plant, n)
     if args.out:
         from pathlib import Path
 
@@ -401,7 +479,7 @@ def run(args) -> int:
           + (f", period {call.period_s * 1e3:.3f} ms ({call.period_loops} loop"
              f"{'s' if call.period_loops > 1 else ''})" if call.period_loops else ""))
     print(f"  wall time  {wall:.3f} s")
-    for key in ("csv", "plot"):
+    for key in ("csv", "npz", "plot"):
         if key in out:
             print(f"  {key:<10} {out[key]}")
     return 0

@@ -19,6 +19,10 @@ plain data: SI units, degrees only in ``*_deg`` names). :meth:`Plant.apply` take
 changes at once (unchanged values are no-ops; one restart at most); :meth:`Plant.schedule`
 queues changes at sim times, applied exactly at the sample whose time reaches them.
 
+Beyond the node's parameters the plant takes the settings of :data:`OFFLINE_SETTINGS`
+(``flutter-sim simulate``'s options that the node has no parameter for: integrator, preload,
+divergence bound, no actuator, an explicit excitation, a command/disturbance profile).
+
 Offline: ``plant.integrate(n)`` then ``plant.take_all()`` give every sample (what the node
 publishes on ``sample_block``). Events (start, restart, diverged, falling_behind, ...) and
 log lines are queued on ``plant.events`` / ``plant.logs`` for the driver to send and drained
@@ -36,7 +40,7 @@ import numpy as np
 from flutter_sim.plant.outputs import INPUT_COLUMNS, Due, OutputQueue, sensor_channels
 from flutter_sim.plant.pacing import MAX_BATCH_SAMPLES, Pacer, StampBase
 
-__all__ = ["Plant", "sensor_channels"]
+__all__ = ["Plant", "sensor_channels", "OFFLINE_SETTINGS", "held"]
 
 #: integrate this far ahead of the clock, beyond the filter's half length [wall s]
 _LEAD_S = 0.01
@@ -44,6 +48,22 @@ _LEAD_S = 0.01
 MONITOR_WINDOW_S = 0.5
 #: the setting kinds (PARAMETERS[name].apply) that need a new episode
 _RESTART_KINDS = {"restart", "fixed"}
+#: plant settings beyond the node's parameters (plain data, fixed for a Plant's life), with
+#: their defaults (the node's behaviour):
+#:   integrator          'exact' or 'reference' (DOP853, no inputs: needs actuator False)
+#:   preload_deg         offset of the freeplay gap's centre [deg] (Eq. 12 shifted)
+#:   amplitude_bound_deg |alpha| that stops the run as divergent [deg]; 0: 50 x max(alpha0, s)
+#:   actuator            False: no actuator states at all (the plain Eq. 18 plant)
+#:   excitation_spec     None, or make_excitation's keyword arguments (kind, amplitude_rad,
+#:                       f0_hz, f1_hz, start_s, duration_s, frequencies_hz) in place of the
+#:                       excitation_* parameters; start_s counts from the arming time
+#:   command_profile     None, or (times_s (m,), command_rad (m,), disturbance_nm (m,) or
+#:                       None): each value held from its time on (zero before the first row),
+#:                       the per-sample requested command / disturbance of every sample
+#:   record_blocks       True: keep the Simulator's blocks (:meth:`Plant.record`), offline
+OFFLINE_SETTINGS = {"integrator": "exact", "preload_deg": 0.0, "amplitude_bound_deg": 0.0,
+                    "actuator": True, "excitation_spec": None, "command_profile": None,
+                    "record_blocks": False}
 
 
 class Plant:
@@ -53,7 +73,10 @@ class Plant:
 
     def __init__(self, settings: dict, model=None, external: bool = False,
                  warm: bool = True) -> None:
-        self.p = dict(settings)
+        self.extra = {**OFFLINE_SETTINGS,
+                      **{k: v for k, v in settings.items() if k in OFFLINE_SETTINGS}}
+        self.p = {k: v for k, v in settings.items() if k not in OFFLINE_SETTINGS}
+        self.blocks: list = []   # the Simulator's blocks (record_blocks)
         self.external = bool(external)
         self.events: list[tuple[str, dict]] = []
         self.logs: list[tuple[str, str]] = []
@@ -122,7 +145,21 @@ class Plant:
     def _nonlinearity(self):
         from flutter_sim.dynamics.nonlinearity import Freeplay
 
-        return Freeplay(self.model.basis.k_alpha, math.radians(self.p["freeplay_deg"]))
+        return Freeplay(self.model.basis.k_alpha, math.radians(self.p["freeplay_deg"]),
+                        preload_rad=math.radians(self.extra["preload_deg"]))
+
+    def _excitation(self, armed_at_s: float):
+        """The excitation armed at armed_at_s [s]: excitation_spec if given, else the
+        excitation_* parameters (flutter_sim.ros.parameters.excitation_from)."""
+        from flutter_sim.dynamics.excitation import make_excitation
+        from flutter_sim.ros.parameters import excitation_from
+
+        spec = self.extra["excitation_spec"]
+        if spec is None:
+            return excitation_from(self.p, armed_at_s)
+        spec = dict(spec)
+        spec["start_s"] = float(armed_at_s) + float(spec.get("start_s", 0.0))
+        return make_excitation(**spec)
 
     def check(self, name: str, value) -> str | None:
         """A reason the model cannot take ``value`` for ``name`` (beyond the table's range)."""
@@ -137,7 +174,7 @@ class Plant:
         """Apply a set of setting changes at once, from the current sample. Values equal to
         the current ones are dropped (no-ops). Returns the changes that took effect; a restart
         kind (or a change of lockstep, or a halted episode) starts one new episode."""
-        from flutter_sim.ros.parameters import PARAMETERS, excitation_from
+        from flutter_sim.ros.parameters import PARAMETERS
 
         changed = {k: v for k, v in changes.items() if k in PARAMETERS and self.p.get(k) != v}
         if not changed:
@@ -159,7 +196,7 @@ class Plant:
             self.monitor.mark_change()
             self._monitor_condition()
         if "excite" in kinds:
-            self.sim.set_excitation(excitation_from(self.p, self.sim.time_s))
+            self.sim.set_excitation(self._excitation(self.sim.time_s))
         if "gust" in kinds:
             self._apply_turbulence()
         if "timing" in kinds and not self.pacer.external:
@@ -214,10 +251,10 @@ class Plant:
         self.sim.set_hinge_disturbance(float(moment_nm))
         self._driven = self._driven or moment_nm != 0.0
 
-    def fire_gust(self, gradient_m: float, amplitude_m_s: float):
-        """A 1-cosine gust from the next sample (the Simulator's GustEvent; ValueError if
-        refused, the plant unchanged)."""
-        g = self.sim.fire_gust(gradient_m, amplitude_m_s)
+    def fire_gust(self, gradient_m: float, amplitude_m_s: float, start_s: float | None = None):
+        """A 1-cosine gust from the next sample, or from sim time start_s [s] (the Simulator's
+        GustEvent; ValueError if refused, the plant unchanged)."""
+        g = self.sim.fire_gust(gradient_m, amplitude_m_s, start_s)
         self._driven = True
         return g
 
@@ -226,7 +263,7 @@ class Plant:
         """A new run from the initial condition at sample 0 (unanchored: no stamps yet)."""
         from flutter_sim.analysis.regimes import RegimeMonitor
         from flutter_sim.dynamics.simulator import Simulator
-        from flutter_sim.ros.parameters import actuator_from, excitation_from
+        from flutter_sim.ros.parameters import actuator_from
 
         if getattr(self, "pacer", None) is not None:
             self.run_behind_episodes += self.pacer.behind_episodes
@@ -238,9 +275,13 @@ class Plant:
                              initial_pitch_rad=math.radians(self.p["initial_pitch_deg"]),
                              structural_damping=float(self.p["modal_damping_ratio"]),
                              amplitude_bound_rad=self.amplitude_bound_rad(),
-                             actuator=actuator_from(self.p))
-        self.sim.set_excitation(excitation_from(self.p, 0.0))
-        self._driven = False
+                             integrator=self.extra["integrator"],
+                             actuator=actuator_from(self.p) if self.extra["actuator"] else None)
+        self.sim.set_excitation(self._excitation(0.0))
+        profile = self.extra["command_profile"]
+        self._driven = profile is not None and any(
+            np.any(np.asarray(c) != 0.0) for c in profile[1:] if c is not None)
+        self.blocks = []
         self._apply_turbulence()
         self.monitor = RegimeMonitor(self.fs, window_s=MONITOR_WINDOW_S,
                                      freeplay_rad=math.radians(self.p["freeplay_deg"]))
@@ -345,7 +386,14 @@ class Plant:
         return done
 
     def _integrate(self, n: int) -> int:
-        block = self.sim.advance(n)
+        profile = self.extra["command_profile"]
+        if profile is None:
+            block = self.sim.advance(n)
+        else:   # the profile's held values at this call's sample times
+            t = (self.pacer.integrated + np.arange(n)) / self.fs
+            times, cmd, dist = profile
+            block = self.sim.advance(n, command=held(times, cmd, t),
+                                     disturbance=None if dist is None else held(times, dist, t))
         k = len(block.time_s)
         finite = np.isfinite(block.pitch_rad) & np.isfinite(block.pitch_rate_rad_s)
         if not finite.all():
@@ -369,6 +417,8 @@ class Plant:
                 inputs[:, 3] = self.sim.condition.airspeed_m_s
             self.queue.push(np.hstack([rows, inputs]))
             self.pending_pitch.append(np.asarray(block.pitch_rad[:k], dtype=float))
+        if self.extra["record_blocks"]:
+            self.blocks.append((block, k))
         self.pacer.advanced(k)
         if block.diverged or k < len(block.time_s):
             self.halted = True
@@ -385,6 +435,30 @@ class Plant:
             self.run_sim_s += (due - self.published) / self.fs
             self.published = due
         return got
+
+    def record(self):
+        """Offline (record_blocks): the Simulator's samples of this episode so far as one
+        SampleBlock (every field, the sensors' displacements too; no sensor noise)."""
+        from flutter_sim.dynamics.simulator import SampleBlock
+
+        parts = [(b, k) for b, k in self.blocks if k]
+
+        def cat(get):
+            arrays = [np.asarray(get(b))[:k] for b, k in parts]
+            if not arrays or any(a.size < k for a, (_, k) in zip(arrays, parts)):
+                return np.zeros(0)
+            return np.concatenate(arrays)
+
+        names = list(parts[0][0].sensors) if parts else []
+        sensors = {}
+        for s in names:
+            first = parts[0][0].sensors[s]
+            sensors[s] = type(first)(**{f: cat(lambda b, f=f: getattr(b.sensors[s], f))
+                                        for f in vars(first)})
+        fields = ("time_s", "pitch_rad", "pitch_rate_rad_s", "hinge_moment_nm", "command_rad",
+                  "actuator_rad", "disturbance_nm", "airspeed_m_s", "gust_m_s")
+        return SampleBlock(**{f: cat(lambda b, f=f: getattr(b, f)) for f in fields},
+                           sensors=sensors, diverged=bool(self.halted))
 
     def take_all(self) -> Due:
         """Offline: everything integrated, stamped from 0 at sample 0 if not anchored."""
@@ -490,9 +564,12 @@ class Plant:
 
     def amplitude_bound_rad(self) -> float:
         """|alpha| past which the run has escaped: the one bound of simulate, the sweep and the
-        node (analysis.regimes.divergence_bound_rad: 50 x max(alpha0, s))."""
+        node (analysis.regimes.divergence_bound_rad: 50 x max(alpha0, s)), or
+        amplitude_bound_deg when > 0."""
         from flutter_sim.analysis.regimes import divergence_bound_rad
 
+        if self.extra["amplitude_bound_deg"] > 0.0:
+            return math.radians(self.extra["amplitude_bound_deg"])
         return divergence_bound_rad(math.radians(self.p["initial_pitch_deg"]),
                                     math.radians(self.p["freeplay_deg"]))
 
@@ -531,3 +608,11 @@ class Plant:
         return {"sim_s": self.run_sim_s,
                 "behind_episodes": self.run_behind_episodes + self.pacer.behind_episodes,
                 "slipped_s": self.run_slipped_s + self.pacer.total_slipped_s}
+
+
+def held(times_s, values, at_s) -> np.ndarray:
+    """Zero-order hold: at each time of at_s the value of the last row of (times_s, values)
+    whose time is <= it (1e-12 s of slack for round-off), 0 before the first row."""
+    times_s, values = np.asarray(times_s, dtype=float), np.asarray(values, dtype=float)
+    idx = np.searchsorted(times_s, np.asarray(at_s, dtype=float) + 1e-12, side="right") - 1
+    return np.where(idx >= 0, values[np.maximum(idx, 0)], 0.0)
