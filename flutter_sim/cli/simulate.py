@@ -363,7 +363,6 @@ def run(args) -> int:
                          "has no hinge, so no freeplay; use 0")
     model = build_aeroelastic_model(cfg, args.basis, n_modes=args.modes)
     gap = math.radians(args.freeplay_deg)
-    alpha0 = math.radians(args.alpha0_deg)
     settings = plant_settings(args, model)
     n = int(round(args.duration * args.sample_rate)) + 1
     t0 = time.perf_counter()

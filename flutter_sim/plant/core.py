@@ -472,6 +472,19 @@ class Plant:
         upto = self.pacer.integrated if end is None else min(self.pacer.integrated, end)
         return self.take(upto, flush=True)
 
+    def due(self, now_wall: float, clock_ns: int | None = None, after_wait: bool = False) -> int:
+        """The samples due now: up to the external clock's time clock_ns [ns] (use_sim_time),
+        else from the wall clock [steady s]. after_wait: a lockstep wait for the controller has
+        just ended; the sim paused for it, which is not falling behind (wall pacing resumes
+        from the sample awaited)."""
+        if clock_ns is not None:
+            return max(self.stamps.index_at(clock_ns) + 1, 0)
+        due = self.pacer.due_wall(now_wall)
+        if after_wait and due > self.published + 1:
+            self.pacer.anchor(now_wall, self.published)
+            due = self.pacer.due_wall(now_wall)
+        return due
+
     def advance(self, now_wall: float, due: int, controlled: bool = False,
                 clock_now_ns=None) -> Due | None:
         """One real-time step: account the samples due (``due``, from the wall clock or the
@@ -603,11 +616,21 @@ class Plant:
             self._flutter_cache[key[1:]] = flutter
         return ground_truth(self.model, key[0], key[1], key[2], flutter=flutter)
 
-    def stats(self) -> dict:
-        """Whole-run figures (a reset does not zero them)."""
-        return {"sim_s": self.run_sim_s,
-                "behind_episodes": self.run_behind_episodes + self.pacer.behind_episodes,
-                "slipped_s": self.run_slipped_s + self.pacer.total_slipped_s}
+    def stats(self, wall0: float | None = None, cpu0: float | None = None) -> dict:
+        """Whole-run figures (a reset does not zero them); with the steady wall time and the
+        process CPU time at which stepping began [s], the wall and CPU time since then and
+        their ratios: achieved real-time factor, fraction of a core."""
+        out = {"sim_s": self.run_sim_s,
+               "behind_episodes": self.run_behind_episodes + self.pacer.behind_episodes,
+               "slipped_s": self.run_slipped_s + self.pacer.total_slipped_s}
+        if wall0 is not None and cpu0 is not None:
+            wall, cpu = time.monotonic() - wall0, time.process_time() - cpu0
+            out.update(wall_s=wall, cpu_s=cpu,
+                       achieved_factor=self.run_sim_s / wall if wall > 0 else 0.0,
+                       cpu_fraction=cpu / wall if wall > 0 else 0.0,
+                       real_time_factor=self.p["real_time_factor"], sample_rate_hz=self.fs,
+                       publish_rate_hz=self.publish_rate_hz)
+        return out
 
 
 def held(times_s, values, at_s) -> np.ndarray:

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Pacer", "StampBase", "BehindEvent", "MAX_BATCH_S", "MAX_BATCH_SAMPLES"]
+__all__ = ["Pacer", "StampBase", "BehindEvent", "StartGate", "MAX_BATCH_S", "MAX_BATCH_SAMPLES"]
 
 MAX_BATCH_S = 0.1          # wall-clock worth of samples per integration call, at most ...
 MAX_BATCH_SAMPLES = 1000   # ... and never more than this, so callbacks stay responsive
@@ -40,6 +40,29 @@ BEHIND_END_S = 0.02        # ... and below which, held for CAUGHT_UP_HOLD_S, it 
 CAUGHT_UP_HOLD_S = 1.0
 DROP_DEBT_S = 0.1          # wall pacing: a larger debt is dropped (the sim clock slips)
 WINDOW_S = 2.0             # sliding window of the achieved factor [wall s]
+
+
+class StartGate:
+    """When a run's clock first starts (a stream that starts before its readers have matched
+    loses its first samples): once every sample topic has a reader, plus SETTLE_ALL_S for the
+    match to settle on the reader's side; once some have had one for SETTLE_SOME_S (a reader
+    of root_pitch alone); or grace_s [s] after ``now`` whatever the readers."""
+
+    SETTLE_ALL_S, SETTLE_SOME_S = 0.3, 0.5
+
+    def __init__(self, now: float, grace_s: float) -> None:
+        self.end = now + float(grace_s)
+        self.all_since = self.any_since = None
+
+    def ready(self, now: float, readers: list[bool]) -> bool:
+        """readers: per sample topic, whether it has a reader now [steady s]."""
+        if self.all_since is None and all(readers):
+            self.all_since = now
+        if self.any_since is None and any(readers):
+            self.any_since = now
+        return (now >= self.end
+                or (self.all_since is not None and now - self.all_since >= self.SETTLE_ALL_S)
+                or (self.any_since is not None and now - self.any_since >= self.SETTLE_SOME_S))
 
 
 @dataclass(frozen=True)

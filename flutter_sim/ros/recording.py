@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-__all__ = ["recording_failed_status"]
+__all__ = ["recording_failed_status", "report_failure", "open_bag"]
 
 
 def recording_failed_status(node_name: str, exc: OSError) -> DiagnosticStatus:
@@ -15,6 +15,21 @@ def recording_failed_status(node_name: str, exc: OSError) -> DiagnosticStatus:
         message=str(exc), hardware_id="flutter_sim_fin",
         values=[KeyValue(key="errno", value=str(exc.errno)),
                 KeyValue(key="file", value=str(getattr(exc, "path", "") or ""))])
+
+
+def report_failure(node, exc: OSError) -> None:
+    """The bag of ``node`` (the sim node) could not be written: an error line, the ERROR status
+    on /diagnostics (kept in ``node.bag_status``, repeated with every regime status) and a
+    ``recording_failed`` event on run_events; streaming goes on."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from flutter_sim.ros.status import stamped
+
+    node.get_logger().error(str(exc))
+    node.bag_status = [recording_failed_status(node.get_fully_qualified_name(), exc)]
+    node.out.diag.publish(stamped(DiagnosticArray(status=list(node.bag_status)), node._now_ns()))
+    node._emit_event("recording_failed", error=str(exc), errno=exc.errno,
+                     bag=str(node.recorder.bag_dir))
 
 
 def open_bag(node, plant, out, params: dict, time_mode: str):

@@ -1,0 +1,46 @@
+"""The node's ``ground_truth`` topic: the linear ground truth at the plant's current condition
+(:meth:`flutter_sim.plant.Plant.ground_truth`), computed off the real-time loop in a worker
+thread on each change of condition (at most every MIN_PERIOD_S) and repeated every PERIOD_S."""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+from flutter_sim.ros import status
+
+__all__ = ["TruthPublisher", "PERIOD_S", "MIN_PERIOD_S"]
+
+PERIOD_S, MIN_PERIOD_S = 1.0, 0.25   # repeat period; at most one computation this often [s]
+
+
+class TruthPublisher:
+    """plant: the Plant; send(array): publish a DiagnosticArray; name: the node's name;
+    now_ns(): the stamp of the message."""
+
+    def __init__(self, plant, send, name: str, now_ns) -> None:
+        self.plant, self.send, self.name, self.now_ns = plant, send, name, now_ns
+        self.worker = ThreadPoolExecutor(1, thread_name_prefix="ground_truth")
+        self.key, self.truth, self.sent, self.job = None, None, -math.inf, None
+
+    def due_now(self) -> None:
+        """Send at the next poll (a new episode)."""
+        self.sent = -math.inf
+
+    def poll(self) -> None:
+        now = time.monotonic()
+        if self.job is not None:
+            if not self.job.done():
+                return
+            self.truth, self.key = self.job.result()
+            self.job, self.sent = None, -math.inf
+        key = self.plant.truth_key()
+        if key != self.key:
+            if now - self.sent >= MIN_PERIOD_S:
+                self.job = self.worker.submit(lambda: (self.plant.ground_truth(key), key))
+            return
+        if now - self.sent < PERIOD_S:
+            return
+        self.sent = now
+        self.send(status.truth_array(self.name, self.truth, self.now_ns()))
