@@ -335,9 +335,11 @@ def _first(block, n: int, diverged: bool):
 
     sensors = {k: type(v)(**{f: cut(x) for f, x in vars(v).items()})
                for k, v in block.sensors.items()}
+    flags = ("sensors", "diverged", "numerical_fault")
     fields = {f.name: cut(getattr(block, f.name)) for f in dataclasses.fields(block)
-              if f.name not in ("sensors", "diverged")}
-    return type(block)(**fields, sensors=sensors, diverged=diverged)
+              if f.name not in flags}
+    return type(block)(**fields, sensors=sensors, diverged=diverged,
+                       numerical_fault=bool(getattr(block, "numerical_fault", False)))
 
 
 def write_sample_block(path, plant, n: int) -> str:
@@ -438,7 +440,7 @@ def run(args) -> int:
         plant.fire_gust(*gust)
     plant.integrate(n)       # to the chunk boundary at or past n
     record = plant.record()
-    diverged = plant.halted and len(record) <= n
+    diverged = plant.halted and not plant.sim.fault and len(record) <= n
     block = _first(record, n, diverged)
     wall = time.perf_counter() - t0
     command = settings["command_profile"]

@@ -537,7 +537,8 @@ class Plant:
         fields = ("time_s", "pitch_rad", "pitch_rate_rad_s", "hinge_moment_nm", "command_rad",
                   "actuator_rad", "disturbance_nm", "airspeed_m_s", "gust_m_s")
         return SampleBlock(**{f: cat(lambda b, f=f: getattr(b, f)) for f in fields},
-                           sensors=sensors, diverged=bool(self.halted))
+                           sensors=sensors, diverged=bool(self.halted and not self.sim.fault),
+                           numerical_fault=bool(self.sim.fault))
 
     def take_all(self) -> Due:
         """Offline: everything integrated, stamped from 0 at sample 0 if not anchored."""
@@ -663,6 +664,20 @@ class Plant:
         changed = est.regime != self.regime
         self.regime = est.regime
         return est, changed
+
+    def halt_report(self) -> tuple[str, str, dict]:
+        """(event, log text, event fields) of a halted episode: a numerical fault (overflow,
+        a non-finite state: never reported as flutter) or divergent flutter at the bound."""
+        u = float(self.p["airspeed"])
+        if self.sim.fault:
+            return ("numerical_fault",
+                    f"numerical fault at {u:g} m/s: {self.sim.fault}; integration stopped, "
+                    f"nothing non-finite published; reset or change a parameter",
+                    {"reason": self.sim.fault})
+        return ("diverged",
+                f"divergent flutter at {u:g} m/s (|alpha| reached "
+                f"{math.degrees(self.sim.amplitude_bound_rad):g} deg): integration stopped; "
+                f"reset or change a parameter to resume", {})
 
     def amplitude_bound_rad(self) -> float:
         """|alpha| past which the run has escaped: the one bound of simulate, the sweep and the

@@ -243,17 +243,11 @@ class SimNode(NodeIO, Node):
         return True
 
     def _diverged(self) -> None:
-        if self.plant.sim.fault:   # overflow / non-finite state: a numerical fault, not flutter
-            self.get_logger().error(f"numerical fault at {self.p['airspeed']:g} m/s: "
-                                    f"{self.plant.sim.fault}; integration stopped, nothing "
-                                    f"non-finite published; reset or change a parameter")
-            return self._emit_event("numerical_fault", reason=self.plant.sim.fault)
-        self._classify(diverged=True)
-        self.get_logger().error(
-            f"divergent flutter at {self.p['airspeed']:g} m/s (|alpha| reached "
-            f"{math.degrees(self.plant.sim.amplitude_bound_rad):g} deg): integration stopped; reset or change a "
-            f"parameter to resume")
-        self._emit_event("diverged")
+        event, text, extra = self.plant.halt_report()
+        if event == "diverged":
+            self._classify(diverged=True)
+        self.get_logger().error(text)
+        self._emit_event(event, **extra)
 
     def _classify(self, diverged: bool) -> None:
         self._last_classify = time.monotonic()
