@@ -170,6 +170,12 @@ class Plant:
             from flutter_sim.plant.test_card import check_card
 
             return check_card(str(value), self.p)
+        if name == "air_density" and not float(value) > 0.0:   # FlightCondition needs rho > 0
+            return f"air_density {value!r}: must be > 0 kg/m^3 (no air, no aerodynamics)"
+        if name in ("airspeed", "air_density"):   # the fin's physical bounds
+            reason = self.sim.input_bounds.check(name, value)
+            if reason:
+                return reason
         if name == "airspeed":
             try:  # matched Mach: the Mach number U / a must lie inside the aero tables
                 self.model.at_mach(self.model.mach_at(float(value)))
