@@ -4,11 +4,9 @@ its normal acceleration and rates, then the inputs applied over each sample."""
 
 from __future__ import annotations
 
-__all__ = ["INPUT_COLUMNS", "sample_block_columns"]
+from flutter_sim.plant.outputs import INPUT_COLUMNS   # the plant's rows: channels, then inputs
 
-#: the same tuple as ros/publishing.INPUT_COLUMNS (one place at merge)
-INPUT_COLUMNS = ("inputs.command_rad", "inputs.actuator_rad", "inputs.disturbance_nm",
-                 "inputs.airspeed_m_s", "inputs.gust_m_s")
+__all__ = ["INPUT_COLUMNS", "sample_block_columns"]
 
 
 def sample_block_columns(sensor_names) -> list:
