@@ -19,6 +19,7 @@
     record_dir: runs
     fin_config: ""               # empty = the packaged config/fin.yaml
     basis: fm                    # fm | direct | nominal
+    test_card: ""                # a test card YAML to fly (config/test_cards/); empty = none
     publish_clock: false
     # inputs (topics pitch_command [rad] and hinge_moment_disturbance [N m] drive them)
     airspeed_rate: 0.0           # [m/s per s] toward airspeed; 0 = a step; live

@@ -220,11 +220,13 @@ def _amplitude_bound_deg(args, model, profile, spec) -> float:
     if args.bound_deg is not None:
         return float(args.bound_deg)
     alpha0 = math.radians(args.alpha0_deg)
-    imposed = [abs(alpha0), abs(float(args.disturbance_nm)) / float(model.basis.k_alpha)]
+    k_alpha = float(model.basis.k_alpha)   # 0 on a clamped root: no hinge to move
+    per_k = (lambda m: abs(m) / k_alpha) if k_alpha > 0.0 else (lambda m: 0.0)
+    imposed = [abs(alpha0), per_k(float(args.disturbance_nm))]
     if profile is not None:
         imposed.append(float(np.max(np.abs(profile[1]))))
         if profile[2] is not None:
-            imposed.append(float(np.max(np.abs(profile[2]))) / float(model.basis.k_alpha))
+            imposed.append(per_k(float(np.max(np.abs(profile[2])))))
     if spec is not None:
         imposed.append(float(spec["amplitude_rad"]))
     if max(imposed) <= abs(alpha0):
