@@ -37,9 +37,11 @@ def main(argv=None) -> int:
 
     node.create_subscription(JointState, "root_pitch", on_pitch, qos)
     print("rate_feedback ready", flush=True)
+    from rclpy.executors import ExternalShutdownException
+
     try:
         rclpy.spin(node)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):   # Ctrl-C, SIGTERM
         pass
     finally:
         node.destroy_node()
