@@ -10,7 +10,7 @@ import math
 
 from . import RosSide, latched_qos, log_text, start_node, stop_node, suite_domain
 
-DOMAIN = suite_domain(25)
+DOMAIN = suite_domain(31)
 EPISODE = {"start", "restart", "reset", "parameters", "time_source"}
 
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from . import REPO, log_text, start_node, stop_node, suite_domain
 
-DOMAIN = suite_domain(9)
+DOMAIN = suite_domain(33)
 FS = 2000
 RATE = 400              # publish_rate_hz default: root_pitch and tip_accel/* decimated
 DURATION = 0.5

@@ -12,7 +12,7 @@ import yaml
 
 from . import log_text, only_bag, sample_block_rows, start_node, stop_node, suite_domain
 
-DOMAIN = suite_domain(24)
+DOMAIN = suite_domain(30)
 DURATION_S = 1.0
 FS = 2000
 

@@ -16,7 +16,7 @@ import yaml
 
 from . import log_text, node_env, only_bag, sample_block_rows, start_node, stop_node, suite_domain
 
-DOMAIN = suite_domain(26)
+DOMAIN = suite_domain(32)
 DURATION_S = 1.0
 FS = 2000
 FLUTTER_SIM = Path(sys.executable).parent / "flutter-sim"
