@@ -148,3 +148,26 @@ def sample_block_rows(msgs):
     col = {c: table[:, i] for i, c in enumerate(columns)}
     stamps = col["stamp_sec"].astype(np.int64) * 10**9 + col["stamp_nanosec"].astype(np.int64)
     return stamps, col
+
+
+def recorded_run(workdir: Path, domain_id: int, params: dict, timeout: float = 120.0):
+    """Run a recording sim_node with ``params`` (a duration_s > 0) to its end; return the
+    parameters the bag recorded (metadata custom_data flutter_sim.parameters) and its
+    sample_block columns ({column: (n,)}, sample_block_rows)."""
+    import json
+
+    import yaml
+    from rosbags.highlevel import AnyReader
+
+    proc = start_node(workdir, domain_id, {**params, "record_dir": str(workdir / "runs")})
+    try:
+        assert proc.wait(timeout) == 0, log_text(proc)[-3000:]
+    finally:
+        stop_node(proc)
+    bag = only_bag(workdir / "runs")
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    recorded = json.loads(info["custom_data"]["flutter_sim.parameters"])
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/sample_block"]
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
+    return recorded, sample_block_rows(msgs)[1]

@@ -5,12 +5,10 @@ the parameters the bag itself records (metadata custom_data ``flutter_sim.parame
 1e-12 of each column's range. The real-time run batches its steps by the wall clock (and
 falls behind on a busy machine: only its stamps change); the samples must not see it."""
 
-import json
 
 import numpy as np
-import yaml
 
-from . import log_text, only_bag, sample_block_rows, start_node, stop_node, suite_domain
+from . import recorded_run, suite_domain
 
 DOMAIN = suite_domain(30)
 DURATION_S = 1.0
@@ -18,25 +16,12 @@ FS = 2000
 
 
 def test_node_and_offline_plant_give_the_same_samples(tmp_path):
-    from rosbags.highlevel import AnyReader
 
     from flutter_sim.plant import Plant
 
-    proc = start_node(tmp_path, DOMAIN, {
+    settings, col = recorded_run(tmp_path, DOMAIN, {
         "duration_s": DURATION_S, "noise_std": 1e-4, "noise_seed": 7,
-        "excitation_type": "chirp_linear", "turbulence_model": "dryden",
-        "record_dir": str(tmp_path / "runs")})
-    try:
-        assert proc.wait(120) == 0, log_text(proc)[-3000:]
-    finally:
-        stop_node(proc)
-    bag = only_bag(tmp_path / "runs")
-    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    settings = json.loads(info["custom_data"]["flutter_sim.parameters"])
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == "/sample_block"]
-        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
-    _, col = sample_block_rows(msgs)
+        "excitation_type": "chirp_linear", "turbulence_model": "dryden"})
     n = col["sim_time_s"].size
     assert n == int(DURATION_S * FS)
     np.testing.assert_array_equal(col["sim_time_s"], np.arange(n) / FS)
@@ -46,8 +31,7 @@ def test_node_and_offline_plant_give_the_same_samples(tmp_path):
     plant.anchor(0)
     blocks = plant.take(n, flush=True).blocks
     offline = np.concatenate([b[0] for b in blocks])
-    names = plant.channels + [c for c in msgs[0].layout.dim[1].label.split(",")
-                              if c.startswith("inputs.")]
+    names = plant.channels + [c for c in col if c.startswith("inputs.")]   # the bag's order
     assert offline.shape == (n, len(names))
     assert np.std(col["root_pitch.position"]) > 0 and np.std(col["inputs.gust_m_s"]) > 0
     for j, name in enumerate(names):

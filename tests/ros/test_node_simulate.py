@@ -12,9 +12,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from . import log_text, node_env, only_bag, sample_block_rows, start_node, stop_node, suite_domain
+from . import node_env, recorded_run, suite_domain
 
 DOMAIN = suite_domain(32)
 DURATION_S = 1.0
@@ -23,23 +22,11 @@ FLUTTER_SIM = Path(sys.executable).parent / "flutter-sim"
 
 
 def test_node_and_simulate_give_the_same_samples(tmp_path):
-    from rosbags.highlevel import AnyReader
 
-    proc = start_node(tmp_path, DOMAIN, {
+    p, col = recorded_run(tmp_path, DOMAIN, {
         "duration_s": DURATION_S, "airspeed": 125.0, "modal_damping_ratio": 0.01,
         "noise_std": 1e-4, "noise_seed": 7, "excitation_type": "chirp_linear",
-        "turbulence_model": "dryden", "turbulence_seed": 3, "record_dir": str(tmp_path / "runs")})
-    try:
-        assert proc.wait(120) == 0, log_text(proc)[-3000:]
-    finally:
-        stop_node(proc)
-    bag = only_bag(tmp_path / "runs")
-    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    p = json.loads(info["custom_data"]["flutter_sim.parameters"])
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == "/sample_block"]
-        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
-    _, col = sample_block_rows(msgs)
+        "turbulence_model": "dryden", "turbulence_seed": 3})
     n = col["sim_time_s"].size
     assert n == int(DURATION_S * FS)
 
