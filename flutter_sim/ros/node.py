@@ -35,6 +35,7 @@ from std_srvs.srv import Trigger
 
 from flutter_sim.plant import Plant
 from flutter_sim.plant.pacing import StartGate
+from flutter_sim.plant.regime_worker import RegimeWorker
 from flutter_sim.ros import run_events, status
 from flutter_sim.ros.truth import TruthPublisher
 from flutter_sim.ros.node_io import DuplicateNodeError, NodeIO
@@ -72,7 +73,8 @@ class SimNode(NodeIO, Node):
                              "the /clock it publishes; set one of them false")
         self._t_start = time.monotonic()
         self.lock = threading.RLock()   # the loop thread and the executor's callbacks
-        self.plant = Plant(p, external=self.sim_time_active)
+        self.regime_worker = RegimeWorker()   # settled calls, quiet twins: off the loop thread
+        self.plant = Plant(p, external=self.sim_time_active, settle_runner=self.regime_worker.runner)
         self.p = self.plant.p
         run_events.forward_logs(self.get_logger(), self.plant)
         self.get_logger().info(f"model ready in {self.plant.build_s:.2f} s ({self.plant.model.n_modes} "
@@ -98,7 +100,7 @@ class SimNode(NodeIO, Node):
         self._controllers = (0, -math.inf)   # (publishers of pitch_command, wall time counted)
         self.truth = TruthPublisher(self.plant, lambda msg: self._send(self.out.truth, msg),
                                     self.get_fully_qualified_name(), self._now_ns)
-        self._worker = self.truth.worker   # (shut down by close())
+        self._worker = self.truth.worker   # (shut down by close(), as is regime_worker)
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._locked(self._post_set))
@@ -116,12 +118,6 @@ class SimNode(NodeIO, Node):
         # the loop thread takes the GIL back from a ground-truth computation within 1 ms
         sys.setswitchinterval(0.001)
         self._thread = threading.Thread(target=self._loop, name="sim_node pacing", daemon=True)
-
-    def _locked(self, fn):
-        def call(*args):
-            with self.lock:
-                return fn(*args)
-        return call
 
     # -- the real-time loop --------------------------------------------------------------------
     def start(self) -> None:
@@ -171,6 +167,9 @@ class SimNode(NodeIO, Node):
             now = time.monotonic()
         if not plant.halted:
             self._advance(now)
+        elif not self._halt_reported:   # halted while warming, before the clock started
+            self._flush()
+            self._diverged()
         now = time.monotonic()
         if not plant.halted and now - self._last_classify >= _CLASSIFY_PERIOD_S:
             self._classify(diverged=False)
@@ -178,6 +177,7 @@ class SimNode(NodeIO, Node):
             self._last_classify = now   # keep the ERROR visible to diagnostic aggregators
             self._send_diagnostics(plant.monitor.last)
         self.truth.poll()
+        self.regime_worker.poll(plant)
         if self.recorder is not None:
             self.recorder.flush_if_due()
 
@@ -219,7 +219,7 @@ class SimNode(NodeIO, Node):
     def _episode(self, event: str, **extra) -> None:
         """A new run from the initial condition; its stamps start at the node clock's time.
         extra: added to its run_events event (a restart names the changed parameters)."""
-        self._episode_extra = extra
+        self._episode_extra, self._halt_reported = extra, False
         if self.started:
             self._flush()
         self.plant.start_episode(event)
@@ -239,15 +239,18 @@ class SimNode(NodeIO, Node):
         self._emit_event(self.plant.episode_event, **getattr(self, "_episode_extra", {}))
         self._episode_extra = {}
         self.truth.due_now()
-        self.truth.poll()
         return True
 
     def _diverged(self) -> None:
+        self._halt_reported = True
         event, text, extra = self.plant.halt_report()
         if event == "diverged":
             self._classify(diverged=True)
         self.get_logger().error(text)
         self._emit_event(event, **extra)
+        if self.p["duration_s"] > 0.0 and not self.p["test_card"]:   # a bounded run ends here
+            self.get_logger().info("duration_s is set and the run halted: stopping")
+            self.finished = True
 
     def _classify(self, diverged: bool) -> None:
         self._last_classify = time.monotonic()

@@ -25,6 +25,13 @@ class DuplicateNodeError(RuntimeError):
 
 
 class NodeIO:
+    def _locked(self, fn):
+        """fn under the node's lock (the loop thread and the executor's callbacks)."""
+        def call(*args):
+            with self.lock:
+                return fn(*args)
+        return call
+
     # -- parameters ----------------------------------------------------------------------------
     def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
         """rclpy's parameter services call this: refuse an unknown name by name (stock rclpy
@@ -320,6 +327,8 @@ class NodeIO:
             self._thread.join(5.0)
         if getattr(self, "_worker", None) is not None:
             self._worker.shutdown(wait=False, cancel_futures=True)
+        if getattr(self, "regime_worker", None) is not None:
+            self.regime_worker.close()
         if getattr(self, "plant", None) is not None and self.plant.stamps is not None \
                 and not self.finished:
             self._publish(self.plant.take(self.plant.published, flush=True))

@@ -25,8 +25,9 @@ class TruthPublisher:
         self.key, self.truth, self.sent, self.job = None, None, -math.inf, None
 
     def due_now(self) -> None:
-        """Send at the next poll (a new episode)."""
+        """Send now, and at the next poll (a new episode)."""
         self.sent = -math.inf
+        self.poll()
 
     def poll(self) -> None:
         now = time.monotonic()

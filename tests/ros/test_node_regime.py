@@ -71,11 +71,29 @@ def test_divergent_and_error_only_with_the_halt(tmp_path):
     assert "divergent flutter at 145 m/s" in got["log"]
 
 
+def test_a_run_that_diverges_while_warming_is_reported_and_ends(tmp_path):
+    """Linear fin at 160 m/s, factor 5: the growth (about 12 /s) reaches the amplitude bound
+    (50 x alpha0 = 5 deg) within the first lead the node integrates before its clock starts.
+    On main that halt was never reported: no ERROR, no diverged event, no sample, and a node
+    with duration_s ran on, idle, until stopped. A bounded run (duration_s > 0) that halts
+    ends: the node exits by itself."""
+    import time
+
+    t0 = time.monotonic()
+    got = _run(tmp_path, 160.0, 2.0, freeplay_deg=0.0, real_time_factor=5.0)
+    assert time.monotonic() - t0 < 60.0, "the halted run did not end"
+    assert got["regime"] == ["divergent"], (got["regime"], got["log"][-2000:])
+    assert [e["event"] for e in got["events"]].count("diverged") == 1, got["events"]
+    assert any(lvl == got["levels"]["ERROR"] for _, lvl, _, _ in got["diag"])
+    assert "divergent flutter at 160 m/s" in got["log"]
+    assert "the run halted: stopping" in got["log"]
+
+
 @pytest.mark.parametrize("airspeed", [100.0, 120.0, 135.0])
 def test_linear_fin_in_turbulence_is_forced_never_chaotic(tmp_path, airspeed):
     """Issue 15: a linear, stable fin driven by von Karman turbulence is a forced random
     response, not chaos; the regime topic says ``forced`` (OK), and the diagnostics name what
-    the unforced system does (the node has no quiet twin yet: unforced_regime may be empty)."""
+    the unforced system does (unforced_regime: the quiet twin's call, once it is in)."""
     got = _run(tmp_path, airspeed, 3.0, freeplay_deg=0.0, turbulence_model="von_karman",
                turbulence_sigma_m_s=1.0, turbulence_length_m=10.0)
     assert got["regime"], got["log"][-2000:]
