@@ -47,7 +47,7 @@ def test_installed_sim_node_runs_from_the_install_space(tmp_path, repo_root):
     starts, reads the fin model from the package's share directory and ends after duration_s."""
     test_colcon_build_installs_sim_node(tmp_path, repo_root)
     ws = tmp_path / "ws"
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(int(os.environ.get("FLUTTER_SIM_TEST_DOMAIN_BASE", "60")) + 9),
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(int(os.environ.get("FLUTTER_SIM_TEST_DOMAIN_BASE", "60")) + 35),
                PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     cmd = (". install/setup.sh && exec install/flutter_sim/lib/flutter_sim/sim_node "
            "--ros-args -p duration_s:=0.2 -p record:=false")

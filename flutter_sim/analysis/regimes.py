@@ -51,7 +51,9 @@ about 1-2 ms (bench/bench_sweep.py reports it).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import asdict, dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
@@ -1020,7 +1022,8 @@ class RegimeMonitor:
                  history: int = 10, majority: float = 0.6, forced: bool = False,
                  record_s: float = 32.0, settle_record_s: float = 8.0,
                  settle_every_s: float = 1.0, settle_checks: int = 3,
-                 linear: bool | None = None, outer_growth_1_s: float | None = None):
+                 linear: bool | None = None, outer_growth_1_s: float | None = None,
+                 settle_runner=None):
         if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0.0):
             raise ValueError(f"RegimeMonitor: sample_rate_hz = {sample_rate_hz!r} must be > 0")
         if not (math.isfinite(window_s) and window_s > 0.0):
@@ -1077,12 +1080,22 @@ class RegimeMonitor:
         self._forced = bool(forced)
         self._reference: RegimeCall | None = None
         self._rec = np.zeros(2 * self._rec_n)
+        # settle_runner(job, done): runs job() (a settled call, 10-100 ms of CPU) elsewhere and
+        # calls done(result) there; None: inline. A result is applied at the next update if
+        # its record is still the current one (the generation), so a live publisher never
+        # waits for the batch call (the node: a worker thread).
+        self._runner = settle_runner
+        self._results: deque = deque()
+        self._busy = False
+        self._generation = 0         # of the record (the settled call's input)
+        self._condition = 0          # of the condition (the quiet twin's reference)
         self.reset()
 
     def reset(self, initial_pitch_rad: float | None = None) -> None:
         """Forget the window, the calls, the initial amplitude and the divergence latch."""
         if initial_pitch_rad is not None:
             self._fixed_initial = abs(float(initial_pitch_rad))
+        self._condition += 1
         self._len = 0
         self._seen = 0
         self._initial = 0.0
@@ -1099,6 +1112,7 @@ class RegimeMonitor:
 
     # ----------------------------------------------------------------- the settled call
     def _reset_record(self) -> None:
+        self._generation += 1        # a settled call of an earlier record is dropped
         self._rec_len = 0
         self._rec_seen = 0            # samples since the last change (the record's start)
         self._rec_dropped = 0         # of which dropped off the front (record_s cap)
@@ -1115,12 +1129,28 @@ class RegimeMonitor:
             self._forced = bool(forced)
             self._reset_record()
 
-    def set_reference(self, call: RegimeCall | None) -> None:
+    @property
+    def since_change_s(self) -> float:
+        """Sim time since the record's start (the last change, reset or forced change) [s]."""
+        return self._rec_seen / self.sample_rate_hz
+
+    @property
+    def condition_token(self) -> int:
+        """Changes with every parameter change (:meth:`mark_change`) and reset:
+        pass it to :meth:`set_reference` with a reference computed elsewhere meanwhile."""
+        return self._condition
+
+    def set_reference(self, call: RegimeCall | None, token: int | None = None) -> None:
         """The settled label of the current condition from its quiet twin
         (:func:`settled_label`): its lambda_1 and interval feed the record's settled call (the
         unforced run from alpha0 is the twin's trajectory), and a forced run reports its
-        regime as unforced_regime. None forgets it (call after a parameter change)."""
+        regime as unforced_regime. None forgets it (call after a parameter change). token
+        (:attr:`condition_token` when the twin was started): a reference of a condition that
+        has changed since is ignored; returns whether it was taken."""
+        if token is not None and token != self._condition:
+            return False
         self._reference = call
+        return True
 
     def set_condition(self, *, linear: bool | None = None,
                       outer_growth_1_s: float | None = None) -> None:
@@ -1158,6 +1188,8 @@ class RegimeMonitor:
         x = self._rec[: self._rec_len]
         if x.size < 16:
             return
+        if self._runner is not None and not diverged and self._busy:
+            return                   # the last batch call is still running: skip this one
         t = (self._rec_dropped + np.arange(x.size)) / self.sample_rate_hz
         ref = self._reference
         lyap = None
@@ -1165,10 +1197,29 @@ class RegimeMonitor:
             lyap = (ref.lyapunov_1_s, ref.lyapunov_ci_1_s)
         a0 = self._fixed_initial if self._fixed_initial is not None else self._initial
         linear = self.freeplay_rad == 0.0 if self._linear is None else self._linear
-        call = classify_record(t, x, freeplay_rad=self.freeplay_rad, initial_pitch_rad=a0,
-                               diverged=diverged, linear=linear, lyapunov=lyap,
-                               outer_growth_1_s=self._outer, forced=self._forced,
-                               unforced=None if ref is None else ref.regime)
+        job = partial(classify_record, t, x.copy(), freeplay_rad=self.freeplay_rad,
+                      initial_pitch_rad=a0, diverged=diverged, linear=linear, lyapunov=lyap,
+                      outer_growth_1_s=self._outer, forced=self._forced,
+                      unforced=None if ref is None else ref.regime)
+        gen = self._generation
+        if self._runner is None or diverged:   # a halt: the final call at once
+            self._take_settled(job())
+            return
+        self._busy = True
+
+        def done(call, gen=gen):
+            self._results.append((gen, call))   # deque.append: safe from another thread
+
+        self._runner(job, done)
+
+    def _drain_settled(self) -> None:
+        while self._results:
+            gen, call = self._results.popleft()
+            self._busy = False
+            if gen == self._generation and isinstance(call, RegimeCall):
+                self._take_settled(call)
+
+    def _take_settled(self, call: "RegimeCall") -> None:
         self.settled_call = call
         self._calls = (self._calls + [call.regime])[-self._settle_checks:]
         self.settled = bool(call.settled and len(self._calls) == self._settle_checks
@@ -1202,6 +1253,7 @@ class RegimeMonitor:
         (and forgets the reference: set the new condition's with :meth:`set_reference`)."""
         self._eligible_from = max(self._eligible_from, self._seen + self._n)
         self._reset_record()
+        self._condition += 1
         self._reference = None
         self._pending, self._pending_samples, self._pending_updates = None, 0, 0
 
@@ -1260,6 +1312,7 @@ class RegimeMonitor:
         the live label converges to the settled one. While forced (:meth:`set_forced`) the
         regime is ``forced``."""
         block = np.asarray(pitch_block, dtype=float).ravel()
+        self._drain_settled()
         if block.size:
             self._append(block)
             self._append_record(block)

@@ -72,12 +72,15 @@ class Plant:
     ``external``: paced by an external clock (use_sim_time) rather than the wall clock."""
 
     def __init__(self, settings: dict, model=None, external: bool = False,
-                 warm: bool = True) -> None:
+                 warm: bool = True, settle_runner=None) -> None:
         self.extra = {**OFFLINE_SETTINGS,
                       **{k: v for k, v in settings.items() if k in OFFLINE_SETTINGS}}
         self.p = {k: v for k, v in settings.items() if k not in OFFLINE_SETTINGS}
         self.blocks: list = []   # the Simulator's blocks (record_blocks)
         self.external = bool(external)
+        # RegimeMonitor's settle_runner: the settled batch call off the caller's thread (the
+        # node's worker); None: inline (offline runs, deterministic)
+        self.settle_runner = settle_runner
         self.events: list[tuple[str, dict]] = []
         self.logs: list[tuple[str, str]] = []
         self._build_model(model, warm)
@@ -309,7 +312,8 @@ class Plant:
         self.blocks = []
         self._apply_turbulence()
         self.monitor = RegimeMonitor(self.fs, window_s=MONITOR_WINDOW_S,
-                                     freeplay_rad=math.radians(self.p["freeplay_deg"]))
+                                     freeplay_rad=math.radians(self.p["freeplay_deg"]),
+                                     settle_runner=self.settle_runner)
         self._monitor_condition()
         self.pending_pitch: list[np.ndarray] = []
         self.halted = False
@@ -670,6 +674,31 @@ class Plant:
         changed = est.regime != self.regime
         self.regime = est.regime
         return est, changed
+
+    def reference_job(self):
+        """(token, job) for the quiet twin of the current condition: job() is the settled
+        label (analysis.regimes.settled_label, 0.5-3 s of CPU: run it off the stepping
+        thread); hand its result to :meth:`take_reference` with the token. (None, None) when
+        the twin is not the run's own trajectory's reference (a clamped fin, an external
+        integrator)."""
+        from functools import partial
+
+        from flutter_sim.analysis.regimes import settled_label
+
+        if self.extra["integrator"] != "exact" or self.model.basis.k_alpha == 0.0:
+            return None, None
+        job = partial(settled_label, self.model, float(self.p["airspeed"]),   # a ramp's target
+                      float(self.p["air_density"]), math.radians(self.p["freeplay_deg"]),
+                      math.radians(self.p["initial_pitch_deg"]),
+                      structural_damping=float(self.p["modal_damping_ratio"]),
+                      preload_rad=math.radians(self.extra["preload_deg"]),
+                      sample_rate_hz=float(self.fs))
+        return self.monitor.condition_token, job
+
+    def take_reference(self, token: int, call) -> bool:
+        """The quiet twin's settled label (:meth:`reference_job`) for the live monitor;
+        ignored (False) when the condition changed since the token was taken."""
+        return self.monitor.set_reference(call, token)
 
     def halt_report(self) -> tuple[str, str, dict]:
         """(event, log text, event fields) of a halted episode: a numerical fault (overflow,
