@@ -21,7 +21,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE ?= $(FASTDDS_DEFAULT_PROFILES_FILE)
 
 ROS_WHEELS := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-std-msgs ros-jazzy-sensor-msgs \
 	ros-jazzy-diagnostic-msgs ros-jazzy-std-srvs ros-jazzy-rosgraph-msgs ros-jazzy-rcl-interfaces
-DEV_DEPS := pytest rosbags colcon-common-extensions websockets
+DEV_DEPS := pytest pytest-xdist rosbags colcon-common-extensions websockets
 # the documentation site (docs/conf.py): Sphinx, as rosdoc2 is; Markdown pages through myst-parser
 DOCS_DEPS := "sphinx>=8" "myst-parser>=4" "sphinx-rtd-theme>=3"
 NASTRAN_DEPS := pyNastran==1.4.1 cpylog docopt-ng colorama
@@ -68,8 +68,12 @@ docs: $(STAMP)
 modes: $(STAMP)
 	$(VENV)/bin/flutter-sim modes
 
+# two pytest workers, a test file each at a time (--dist loadfile: a file's DDS domain and
+# module fixtures stay in one process): the ROS tests mostly wait on real-time runs, so two
+# side by side halve the suite's wall time on 2 cores (docs/getting-started.md)
+TEST_WORKERS ?= 2
 test: $(STAMP) $(FOXGLOVE)
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile tests
 
 bench: $(STAMP)
 	for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -12,6 +12,21 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(autouse=True)
+def _environment_restored():
+    """Every test leaves os.environ as it found it. A library may not: dask's LocalCluster
+    sets OMP_NUM_THREADS, OPENBLAS_NUM_THREADS and MKL_NUM_THREADS = 1 (and PYTHONHASHSEED) in
+    its parent's environment, so every node a later test started ran single-threaded BLAS,
+    whose round-off differs from the test process's (node vs offline plant: 1e-8 relative
+    after 1 s instead of bit-identical; found when pytest-xdist put test_sweep before
+    test_node_plant in one worker)."""
+    saved = dict(os.environ)
+    yield
+    if dict(os.environ) != saved:
+        os.environ.clear()
+        os.environ.update(saved)
+
+
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO

@@ -217,8 +217,9 @@ class SimNode(NodeIO, Node):
 
     # -- episodes ------------------------------------------------------------------------------
     def _episode(self, event: str, **extra) -> None:
-        """A new run from the initial condition; its stamps start at the node clock's time.
-        extra: added to its run_events event (a restart names the changed parameters)."""
+        """A new run from the initial condition; the loop's next tick warms it and anchors its
+        stamps at the node clock's time (a parameter call's or ~/reset's reply does not wait
+        for the warm-up). extra: added to its run_events event (a restart names the changes)."""
         self._episode_extra, self._halt_reported = extra, False
         if self.started:
             self._flush()
@@ -226,8 +227,6 @@ class SimNode(NodeIO, Node):
         self.out.configure(self.plant.queue, float(self.p["noise_std"]))
         self._awaiting_since = self._waited_since = None
         self._last_classify = time.monotonic()
-        if self.started:
-            self._anchor()
 
     def _anchor(self) -> bool:
         """Warm the episode (its first chunks), then anchor its stamps at the node clock now;
