@@ -12,9 +12,12 @@ the footer -- in ONE ``os.pwrite`` at the end of the data; the next flush overwr
 So the file on disk is at every instant an indexed MCAP, which indexed readers (Foxglove's
 ``McapIndexedReader``, ``mcap``'s seeking reader) and linear readers (rosbags) open, holding
 everything up to the last flush. Chunks are flushed at least every ``flush_period_s``
-(default 0.25 s of wall time); ``metadata.yaml`` is rewritten atomically right after each
+(default 1 s of wall time); ``metadata.yaml`` is rewritten atomically right after each
 flush, so after SIGKILL it matches the file or lags it by that one flush. The tail grows with
-the chunk count (about 130 bytes per chunk), and is rewritten at every flush.
+the chunk count (about 130 bytes per chunk), is held in memory and rewritten at every flush:
+the period sets the memory growth of a long recording (the chunk indexes and the tail, about
+2 x 130 B per flush: 0.25 s made 4 MB/h of RSS in a 1-h soak, 1 s makes about 1 MB/h) against
+what SIGKILL can lose (the last period; SIGINT and SIGTERM lose nothing).
 
 A failing write (a full disk: ENOSPC, a file size limit, an I/O error) puts the previous tail
 back and stops the recorder: the file stays the valid MCAP of the last complete flush, no
@@ -215,7 +218,7 @@ class BagRecorder:
     """
 
     def __init__(self, bag_dir: str | Path, *, compression: str = "zstd",
-                 flush_period_s: float = 0.25, chunk_bytes: int = 1 << 20,
+                 flush_period_s: float = 1.0, chunk_bytes: int = 1 << 20,
                  custom_data: Mapping[str, str] | None = None, ros_distro: str = "jazzy",
                  library: str = "flutter_sim",
                  on_error: Callable[[BagWriteError], None] | None = None) -> None:

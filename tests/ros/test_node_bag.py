@@ -198,7 +198,9 @@ def test_sigkill_leaves_a_readable_bag(tmp_path, foxglove):
     st = _block_stamps(msgs["/sample_block"])
     _assert_every_sample(msgs["/sample_block"])
     assert last_live - st[0] > 4.0e9
-    assert st[-1] >= last_live - 1.0e9, (st[-1], last_live)
+    # SIGKILL loses at most the last flush period (the recorder's 1 s), plus a busy machine's
+    # lateness of that flush
+    assert st[-1] >= last_live - 1.75e9, (st[-1], last_live)
     # and the offline tools cope with the summary-less file
     from flutter_sim.bag.analyze import analyze_bag
 
@@ -206,7 +208,7 @@ def test_sigkill_leaves_a_readable_bag(tmp_path, foxglove):
     assert summary["samples"] == st.size
     assert summary["segments"][0]["regime"] in ("damped", "lco", "chaotic")
     # Foxglove's indexed reader opens it as left, and metadata.yaml (what `ros2 bag info`
-    # trusts) states the file's counts, or lags them by at most the last flush (0.25 s)
+    # trusts) states the file's counts, or lags them by at most the last flush (1 s)
     fox = foxglove(bag)
     text = (bag / "metadata.yaml").read_text()
     assert "&id" not in text
@@ -215,8 +217,8 @@ def test_sigkill_leaves_a_readable_bag(tmp_path, foxglove):
     in_file = {t: v["count"] for t, v in fox["topics"].items()}
     assert set(in_yaml) == set(in_file)
     lag = in_file["/root_pitch"] - in_yaml["/root_pitch"]
-    assert 0 <= lag <= 0.3 * FS, (in_yaml, in_file)
-    assert all(0 <= in_file[t] - in_yaml[t] <= 0.3 * FS for t in in_file), (in_yaml, in_file)
+    assert 0 <= lag <= 1.2 * FS, (in_yaml, in_file)
+    assert all(0 <= in_file[t] - in_yaml[t] <= 1.2 * FS for t in in_file), (in_yaml, in_file)
     # the type hashes rosbag2 would write: those the live graph reports
     hashes = {t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
               for t in info["topics_with_message_count"]}
