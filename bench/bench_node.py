@@ -11,7 +11,9 @@
   holds (achieves 97 % of; ``fell_behind`` says whether the node reported an episode).
 * with subscribers in this process: flat out with all three sample topics taken, and factor 5
   on the default case with root_pitch taken (does the subscriber get every sample?).
-* ``cpu_fraction_at_1``: process CPU seconds per wall second of the node at factor 1.
+* ``cpu_fraction_at_1``: process CPU seconds per wall second of the node at factor 1 over a
+  10 s run (its one-off start-up work included: the first ground truth, the quiet twin);
+  with ``--steady`` also over a 60 s run (``cpu_fraction_at_1_60s``).
 * ``startup``: wall time from the process start to the first root_pitch message in this
   process, with warm caches (numba kernels compiled, aero cache filled) and cold ones (an
   empty NUMBA_CACHE_DIR and FLUTTER_SIM_CACHE), as ``ros2 run`` after a fresh colcon build.
@@ -27,7 +29,7 @@
 * ``changes`` (``--changes [SECONDS]``): one fin at factor 1 for SECONDS (60) with a ~/reset
   and 10 parameter changes during it: falling-behind episodes (issue 20: 0).
 
-Run: ``.venv/bin/python bench/bench_node.py [--quick | --four-fins [S] | --changes [S]]`` (DDS on loopback, ROS_DOMAIN_ID from
+Run: ``.venv/bin/python bench/bench_node.py [--quick] [--steady] | --four-fins [S] | --changes [S]]`` (DDS on loopback, ROS_DOMAIN_ID from
 the environment, default 65; ``--quick``: start-up and factor 1 only).
 """
 
@@ -210,6 +212,12 @@ def _node_cmd(params: dict, *ros_args: str) -> list[str]:
     return cmd
 
 
+def _log_time(line: str) -> float:
+    """The ROS log line's time stamp [s] ("[INFO] [1797731666.004689957] [...]")."""
+    m = re.search(r"\[(\d+\.\d+)\]", line)
+    return float(m.group(1)) if m else float("nan")
+
+
 def four_fins(seconds: float) -> dict:
     """Four fins at factor 1 with recording, a plain sensor-QoS subscriber per fin."""
     fins = ["fin1", "fin2", "fin3", "fin4"]
@@ -238,7 +246,11 @@ def four_fins(seconds: float) -> dict:
             stats = json.loads(m.group(1)) if m else {}
             got = json.loads((Path(tmp) / f"{ns}.json").read_text())[f"/{ns}/root_pitch"]
             expected = int(round(stats.get("sim_s", 0.0) * 400))
-            result[ns] = {"behind_episodes": stats.get("behind_episodes"),
+            lines = out[ns].splitlines()
+            t0 = _log_time(lines[0]) if lines else None
+            result[ns] = {"behind_at_s": [round(_log_time(x) - t0, 1) for x in lines
+                                          if "falling behind" in x and t0 is not None],
+                          "behind_episodes": stats.get("behind_episodes"),
                           "slipped_s": stats.get("slipped_s"),
                           "cpu_fraction": stats.get("cpu_fraction"),
                           "root_pitch_received": len(got), "root_pitch_sent": expected,
@@ -282,10 +294,13 @@ def changes(seconds: float) -> dict:
         reset = node.create_client(Trigger, "/sim_node/reset")
         reset.wait_for_service(timeout_sec=60.0)
         spin(min(10.0, seconds / 4))
-        wait(reset.call_async(Trigger.Request()))
+        reset_ok = bool(wait(reset.call_async(Trigger.Request())).success)
+        applied = 0
         for k in range(10):
             spin(2.0)
-            wait(params.set_parameters([Parameter("airspeed", Parameter.Type.DOUBLE, 128.0 + 0.5 * k)]))
+            res = wait(params.set_parameters([Parameter("airspeed", Parameter.Type.DOUBLE,
+                                                        128.0 + 0.5 * k)]))
+            applied += all(r.successful for r in res.results)
         out = proc.communicate(timeout=seconds * 10 + 300)[0]
     executor.shutdown()
     node.destroy_node()
@@ -296,7 +311,7 @@ def changes(seconds: float) -> dict:
             "slipped_s": stats.get("slipped_s"), "cpu_fraction": stats.get("cpu_fraction"),
             "achieved_factor": stats.get("achieved_factor"),
             "falling_behind_lines": out.count("falling behind"),
-            "parameter_events": out.count("parameters"), "reset": "reset" in out}
+            "parameter_sets_applied": applied, "reset": reset_ok}
 
 
 def main() -> int:
@@ -320,6 +335,11 @@ def main() -> int:
     st["cold_per_reference"] = st["cold_s"] / ref
     one = run_node({"real_time_factor": 1.0, "duration_s": 10.0})
     result["cpu_fraction_at_1"] = one["cpu_fraction"]
+    if "--steady" in sys.argv:   # 60 s: the one-off start-up work (first ground truth, the
+        # quiet twin) spread as a long run spreads it
+        long = run_node({"real_time_factor": 1.0, "duration_s": 60.0})
+        result["cpu_fraction_at_1_60s"] = long["cpu_fraction"]
+        result["behind_episodes_at_1_60s"] = long["behind_episodes"]
     result["achieved_at_1"] = one["achieved_factor"]
     result["behind_episodes_at_1"] = one["behind_episodes"]
     if "--quick" in sys.argv:

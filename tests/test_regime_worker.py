@@ -82,9 +82,9 @@ def test_the_quiet_twin_reaches_the_monitor_and_a_stale_one_does_not(fm_model):
     assert worker._twin is not None
     plant.apply({"airspeed": 140.0})        # a live change before it ends
     assert plant.monitor.condition_token != first_token
-    deadline = time.monotonic() + 60.0
+    deadline = time.monotonic() + 120.0
     while plant.monitor._reference is None and time.monotonic() < deadline:
-        plant.integrate(100)
+        plant.integrate(200)
         plant.classify()
         worker.poll(plant)
         time.sleep(0.01)
@@ -92,7 +92,34 @@ def test_the_quiet_twin_reaches_the_monitor_and_a_stale_one_does_not(fm_model):
     ref = plant.monitor._reference
     assert ref is not None, "no reference within 60 s"
     assert worker.references == 1           # the 130 m/s twin was dropped, the 140 m/s one taken
+    from flutter_sim.plant.core import TWIN_S
+
     want = settled_label(fm_model, 140.0, 1.225, math.radians(0.05), ALPHA0,
-                         structural_damping=0.0, sample_rate_hz=2000.0)
+                         structural_damping=0.0, sample_rate_hz=2000.0, duration_s=TWIN_S)
     assert ref.regime == want.regime
     assert ref.lyapunov_1_s == pytest.approx(want.lyapunov_1_s, rel=1e-9, abs=1e-12)
+
+
+def test_the_twin_in_the_helper_process_is_the_threads_twin(fm_model, tmp_path):
+    """use_process (the node's mode): the twin runs in a nice-10 helper process on its own
+    model, built from the same fin config; its call is the in-process one's."""
+    from flutter_sim.config import default_fin_config_path
+
+    worker = RegimeWorker()
+    plant = Plant(_settings(freeplay_deg=0.05), settle_runner=worker.runner)
+    worker.use_process(default_fin_config_path(), plant.basis)
+    token, job = plant.reference_job()
+    try:
+        got = worker._submit_twin(job).result(timeout=120.0)
+        assert worker._helper is not None, "the helper process did not start"
+        pid = next(iter(worker._helper._processes))
+        with open(f"/proc/{pid}/stat") as fh:
+            nice = int(fh.read().rsplit(")", 1)[1].split()[16])
+    finally:
+        worker.close()
+    want = job()
+    assert got.regime == want.regime
+    # the helper runs one BLAS thread (HELPER_NICE's note): round-off differs, and this case is
+    # chaotic, so the two lambda_1 estimates differ, within their 95 % intervals
+    assert abs(got.lyapunov_1_s - want.lyapunov_1_s) <= got.lyapunov_ci_1_s + want.lyapunov_ci_1_s
+    assert nice == 10

@@ -46,6 +46,9 @@ __all__ = ["Plant", "sensor_channels", "OFFLINE_SETTINGS", "held"]
 _LEAD_S = 0.01
 #: window of the live regime monitor [s]
 MONITOR_WINDOW_S = 0.5
+#: the quiet twin's length [sim s]: T of issue 15 (the settled call is the same at T, 2T, 4T;
+#: tests/test_regime_rules.py), half the offline default: 0.5-1 s of CPU per condition
+TWIN_S = 8.0
 #: the setting kinds (PARAMETERS[name].apply) that need a new episode
 _RESTART_KINDS = {"restart", "fixed"}
 #: plant settings beyond the node's parameters (plain data, fixed for a Plant's life), with
@@ -677,8 +680,8 @@ class Plant:
 
     def reference_job(self):
         """(token, job) for the quiet twin of the current condition: job() is the settled
-        label (analysis.regimes.settled_label, 0.5-3 s of CPU: run it off the stepping
-        thread); hand its result to :meth:`take_reference` with the token. (None, None) when
+        label (analysis.regimes.settled_label over TWIN_S, 0.5-1 s of CPU: run it off the
+        stepping thread); hand its result to :meth:`take_reference` with the token. (None, None) when
         the twin is not the run's own trajectory's reference (a clamped fin, an external
         integrator)."""
         from functools import partial
@@ -692,7 +695,7 @@ class Plant:
                       math.radians(self.p["initial_pitch_deg"]),
                       structural_damping=float(self.p["modal_damping_ratio"]),
                       preload_rad=math.radians(self.extra["preload_deg"]),
-                      sample_rate_hz=float(self.fs))
+                      sample_rate_hz=float(self.fs), duration_s=TWIN_S)
         return self.monitor.condition_token, job
 
     def take_reference(self, token: int, call) -> bool:

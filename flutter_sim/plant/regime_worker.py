@@ -4,7 +4,7 @@ steps the plant in one thread and must not wait for
 * the settled batch call of the record (:func:`flutter_sim.analysis.regimes.classify_record`,
   1-10 ms every second: RegimeMonitor's ``settle_runner``), nor for
 * the quiet twin of each new condition (:meth:`flutter_sim.plant.Plant.reference_job`, the
-  settled label with its lambda_1: 0.5-3 s of CPU), which the monitor takes as its reference
+  settled label with its lambda_1: 0.5-1 s of CPU), which the monitor takes as its reference
   (its lambda_1 feeds the settled call; a forced run reports the twin's word as
   ``unforced_regime``).
 
@@ -12,18 +12,64 @@ One worker thread does both, in order. Results come back through :meth:`RegimeWo
 called by the stepping thread, so the monitor is only ever touched from there (the settled
 call's result is queued by the monitor itself and taken at its next update).
 
+With :meth:`RegimeWorker.use_process` (the node) the twins run instead in one helper process
+at nice 10 with its own copy of the model (built from the same fin config: the aero cache
+makes it the same model; one BLAS thread, so a chaotic twin's lambda_1 differs in round-off,
+within its interval): a thread of the node would share the GIL and, four fins on two
+cores, take the CPU the loops need (measured: every fin fell behind once when its twin ran;
+a low-priority *thread* cannot help, it would hold the GIL while descheduled). The helper
+starts at the first twin (short runs never start it) and dies with its parent.
+
 No rclpy import.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import Future, ThreadPoolExecutor
+import os
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 
 __all__ = ["RegimeWorker", "TWIN_AFTER_S"]
 
-#: a condition's twin starts once it has held this long [sim s]: a burst of changes (a
-#: scripted sweep, a ramp of calls) costs no twins, and the settled call needs 8 s anyway
-TWIN_AFTER_S = 1.0
+#: a condition's twin starts once it has held this long [sim s]: changes a few seconds apart
+#: (a scripted sweep, a ramp of calls) cost no twins, and the settled call needs 8 s of record
+#: anyway (the twin, under a second of wall time, is in by then)
+TWIN_AFTER_S = 4.0
+
+
+_MODEL = None   # the helper process's model (set by _helper_init)
+#: the helper's niceness: the loops of the node (and of other fins) first; 19 starved it
+#: (30-100 s a twin beside one busy core), 10 still leaves the loops ~90 % of a contended core
+HELPER_NICE = 10
+
+
+def _helper_init(fin_path: str, basis: str) -> None:
+    """In the helper process: lowest CPU priority, die with the parent (Linux prctl
+    PR_SET_PDEATHSIG), then the model from the fin config (the node's own build)."""
+    global _MODEL
+    os.setpriority(os.PRIO_PROCESS, 0, HELPER_NICE)
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM))
+    except OSError:
+        pass
+    from threadpoolctl import threadpool_limits
+
+    from flutter_sim.config import load_fin_config
+    from flutter_sim.system import build_aeroelastic_model
+
+    # one BLAS thread: a threaded BLAS at nice 10 beside busy cores spins on its starved
+    # sibling (measured: 30-100 s a twin instead of 0.7 s); round-off then differs from the
+    # node's own threads at 1e-12, which no label sees
+    threadpool_limits(limits=1)
+    _MODEL = build_aeroelastic_model(load_fin_config(fin_path), basis=basis)
+
+
+def _helper_twin(args: tuple, kwargs: dict):
+    from flutter_sim.analysis.regimes import settled_label
+
+    return settled_label(_MODEL, *args, **kwargs)
 
 
 class RegimeWorker:
@@ -38,6 +84,34 @@ class RegimeWorker:
         self._twin: tuple[object, int, Future] | None = None   # (plant's monitor, token, job)
         self._asked: tuple[object, int] | None = None
         self.references = 0          # twins taken by a monitor (a figure for tests and bench)
+        self._helper_spec: tuple[str, str] | None = None
+        self._helper: ProcessPoolExecutor | None = None
+
+    def use_process(self, fin_path: str, basis: str) -> None:
+        """Run the twins in a nice-10 helper process that builds its model from fin_path with
+        basis (the plant's own: Plant.fin_path, Plant.basis)."""
+        self._helper_spec = (str(fin_path), str(basis))
+
+    def _submit_twin(self, job) -> Future:
+        if self._helper_spec is None:
+            return self.pool.submit(job)
+        if self._helper is None:
+            import multiprocessing
+
+            self._helper = ProcessPoolExecutor(
+                1, mp_context=multiprocessing.get_context("spawn"), initializer=_helper_init,
+                initargs=self._helper_spec)
+        try:
+            fut = self._helper.submit(_helper_twin, tuple(job.args[1:]), dict(job.keywords))
+        except Exception:   # noqa: BLE001 - a broken helper (killed, out of memory): threads
+            self._helper_spec = None
+            return self.pool.submit(job)
+        for pid in list(getattr(self._helper, "_processes", {}) or {}):
+            try:   # at once, from here: its imports (a second of CPU) already at nice 10
+                os.setpriority(os.PRIO_PROCESS, pid, HELPER_NICE)
+            except OSError:
+                pass
+        return fut
 
     def runner(self, job, done) -> None:
         """RegimeMonitor settle_runner: job() on the worker, then done(result or the error)."""
@@ -68,7 +142,9 @@ class RegimeWorker:
             token, job = plant.reference_job()
             self._asked = key
             if job is not None:
-                self._twin = (monitor, token, self.pool.submit(job))
+                self._twin = (monitor, token, self._submit_twin(job))
 
     def close(self) -> None:
         self.pool.shutdown(wait=False, cancel_futures=True)
+        if self._helper is not None:
+            self._helper.shutdown(wait=False, cancel_futures=True)

@@ -76,6 +76,7 @@ class SimNode(NodeIO, Node):
         self.regime_worker = RegimeWorker()   # settled calls, quiet twins: off the loop thread
         self.plant = Plant(p, external=self.sim_time_active, settle_runner=self.regime_worker.runner)
         self.p = self.plant.p
+        self.regime_worker.use_process(self.plant.fin_path, self.plant.basis)
         run_events.forward_logs(self.get_logger(), self.plant)
         self.get_logger().info(f"model ready in {self.plant.build_s:.2f} s ({self.plant.model.n_modes} "
                                f"modes, basis {self.plant.basis}, fin config {self.plant.fin_path})")
