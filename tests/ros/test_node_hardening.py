@@ -270,10 +270,20 @@ def test_random_parameter_sets_never_kill_or_fool_the_node(own_node):
     # back to a plain run: still streaming, and nothing non-finite went out at any time
     from rclpy.parameter import Parameter
 
-    P = Parameter.Type
-    _set(c, [Parameter("real_time_factor", P.DOUBLE, 1.0), Parameter("command_wait_s", P.DOUBLE, 0.0),
-             Parameter("sample_rate_hz", P.INTEGER, 2000), Parameter("publish_rate_hz", P.INTEGER, 400),
-             Parameter("airspeed", P.DOUBLE, 130.0), Parameter("airspeed_rate", P.DOUBLE, 0.0)])
+    # every setting the sets drew back at its default in one atomic call (a leftover 20 deg
+    # alpha0 or 5 deg freeplay makes 130 m/s diverge: the plain run must be the default one)
+    defaults = [Parameter(n, value=PARAMETERS[n].default) for n in names
+                if n not in ("fin_config", "record_dir", "test_card", "record")]
+    res = c.params.set_parameters_atomically(defaults)
+    c.ros.spin_until(res.done, 30.0)
+    assert res.done() and res.result().result.successful, res.result() if res.done() else None
+    from std_srvs.srv import Trigger
+
+    reset = c.ros.node.create_client(Trigger, "/sim_node/reset")   # (a halted run resumes)
+    assert reset.wait_for_service(timeout_sec=10.0)
+    fut = reset.call_async(Trigger.Request())
+    c.ros.spin_until(fut.done, 20.0)
+    assert fut.done() and fut.result().success
     assert _alive_and_streaming(c), log_text(c.proc)[-3000:]
     assert not c.bad, c.bad[:3]
     assert refused and accepted, (refused, accepted)
