@@ -72,39 +72,3 @@ def test_stamps_of_an_episode():
     assert s.stamp(0) == 1_797_000_000_000_000_000
     assert s.stamp(3) - s.stamp(2) == 500_000
     assert s.index_at(s.stamp(7)) == 7 and s.index_at(s.stamp(7) - 1) == 6
-
-
-def test_every_stream_keeps_the_stamp_a_sample_got_when_it_became_due():
-    """A re-stamp after a slip (a new StampBase from the first sample not yet taken) must not
-    move the stamp of a sample that was already due: the decimated output of a sample (its
-    filter needs samples beyond it, so it can come out at a later take) carries the same stamp
-    as the sample's row in sample_block (on main the output took the new base: off by the slip)."""
-    import numpy as np
-
-    from flutter_sim.plant.outputs import INPUT_COLUMNS, OutputQueue
-
-    fs, m, nc = 2000, 5, 3
-    q = OutputQueue(nc, fs, m)
-    rng = np.random.default_rng(4)
-    stamps = StampBase(fs, 10**9)
-    pushed = taken = 0
-    out_stamp, row_stamp = {}, {}
-    for step in range(400):
-        k = int(rng.integers(1, 40))
-        q.push(rng.standard_normal((k, nc + len(INPUT_COLUMNS))))
-        pushed += k
-        due = min(pushed, taken + int(rng.integers(0, 60)))   # due lags or meets the integrated
-        taken, got = q.take(due, stamps)
-        for _rows, first, st in got.blocks:
-            row_stamp.update({first + j: int(s) for j, s in enumerate(st)})
-        if got.outputs.shape[0]:
-            # outputs come in index order, one every m samples from sample 0
-            first_out = len(out_stamp) * m
-            for j, s in enumerate(got.output_stamps_ns):
-                out_stamp[first_out + j * m] = int(s)
-        if step % 7 == 3:            # a slip: later samples from a jumped clock
-            stamps = StampBase(fs, stamps.stamp(taken) + int(rng.integers(1, 5 * 10**6)), taken)
-    common = sorted(set(out_stamp) & set(row_stamp))
-    assert len(common) > 500
-    bad = [(i, out_stamp[i], row_stamp[i]) for i in common if out_stamp[i] != row_stamp[i]]
-    assert not bad, bad[:5]

@@ -78,11 +78,7 @@ class OutputQueue:
         self.decimator = Decimator(self.filter, self.n_channels)
         self.raw = np.zeros((0, width))
         self.raw_first = 0
-        # the stamps of samples [stamp_first, stamp_first + size) that have become due, fixed
-        # then for every stream: a decimated output computed later (its filter needs samples
-        # beyond it) keeps the stamp its sample got, whatever re-stamp came in between
-        self.stamp_first = 0
-        self.stamps_fixed = np.zeros(0, dtype=np.int64)
+        self.raw_stamps = np.zeros(0, dtype=np.int64)
         self.out_rows = np.zeros((0, width))
         self.out_index = np.zeros(0, dtype=np.int64)
         self.in_hist = np.zeros((0, len(INPUT_COLUMNS)))
@@ -119,41 +115,25 @@ class OutputQueue:
         if max_outputs is not None and not flush and n > max_outputs:
             n = max_outputs
             due = int(self.out_index[n - 1]) + 1
-        fixed = self.stamp_first + self.stamps_fixed.size
-        upto = min(due, self.raw_first + self.raw.shape[0])   # due and integrated
-        if upto > fixed:
-            self.stamps_fixed = np.concatenate(
-                [self.stamps_fixed, stamps.stamp(np.arange(fixed, upto, dtype=np.int64))])
         outputs = self.out_rows[:n]
-        out_st = self._stamps_of(self.out_index[:n], stamps)
+        out_st = stamps.stamp(self.out_index[:n]) if n else np.zeros(0, dtype=np.int64)
         self.out_rows, self.out_index = self.out_rows[n:], self.out_index[n:]
         if due > 0:
-            t = int(self._stamps_of(np.array([due - 1]), stamps)[0])
+            t = stamps.stamp(due - 1)
             self.now_ns = t if self.now_ns is None else max(self.now_ns, t)
+        fixed = self.raw_first + self.raw_stamps.size
+        upto = min(due, self.raw_first + self.raw.shape[0])
+        if upto > fixed:
+            self.raw_stamps = np.concatenate(
+                [self.raw_stamps, stamps.stamp(np.arange(fixed, upto, dtype=np.int64))])
         blocks = []
         while True:
             avail = min(due, self.raw_first + self.raw.shape[0]) - self.raw_first
             if avail <= 0 or (avail < self.block_len and not flush):
                 break
             k = min(avail, self.block_len)
-            blocks.append((self.raw[:k], self.raw_first, self._stamps_of(
-                np.arange(self.raw_first, self.raw_first + k, dtype=np.int64), stamps)))
+            blocks.append((self.raw[:k], self.raw_first, self.raw_stamps[:k]))
             self.raw = self.raw[k:]
+            self.raw_stamps = self.raw_stamps[k:]
             self.raw_first += k
-        # forget the stamps no stream can still take: below the first row not yet in a chunk
-        # and the first output not yet taken (pending, or not yet computed)
-        nxt = int(self.out_index[0]) if self.out_index.size else int(self.decimator.next_out)
-        drop = min(self.raw_first, nxt) - self.stamp_first
-        if drop > 0:
-            self.stamps_fixed = self.stamps_fixed[drop:]
-            self.stamp_first += drop
         return due, Due(outputs, out_st, blocks, self.now_ns)
-
-    def _stamps_of(self, index: np.ndarray, stamps) -> np.ndarray:
-        """Stamps [ns] of sample indices: the fixed ones where fixed, else from stamps now."""
-        index = np.asarray(index, dtype=np.int64)
-        out = stamps.stamp(index) if index.size else np.zeros(0, dtype=np.int64)
-        k = index - self.stamp_first
-        ok = (k >= 0) & (k < self.stamps_fixed.size)
-        out[ok] = self.stamps_fixed[k[ok]]
-        return out
