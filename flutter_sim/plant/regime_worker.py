@@ -38,12 +38,13 @@ TWIN_AFTER_S = 4.0
 
 _MODEL = None   # the helper process's model (set by _helper_init)
 #: the helper's niceness: the loops of the node (and of other fins) first; 19 starved it
-#: (30-100 s a twin beside one busy core), 10 still leaves the loops ~90 % of a contended core
+#: (30-100 s a twin beside a busy core, measured), 10 leaves a nice-0 loop ~90 % of a
+#: contended core (CFS weights 1024 : 110, not measured)
 HELPER_NICE = 10
 
 
 def _helper_init(fin_path: str, basis: str) -> None:
-    """In the helper process: lowest CPU priority, die with the parent (Linux prctl
+    """In the helper process: niceness HELPER_NICE, die with the parent (Linux prctl
     PR_SET_PDEATHSIG), then the model from the fin config (the node's own build)."""
     global _MODEL
     os.setpriority(os.PRIO_PROCESS, 0, HELPER_NICE)
@@ -59,9 +60,10 @@ def _helper_init(fin_path: str, basis: str) -> None:
     from flutter_sim.config import load_fin_config
     from flutter_sim.system import build_aeroelastic_model
 
-    # one BLAS thread: a threaded BLAS at nice 10 beside busy cores spins on its starved
-    # sibling (measured: 30-100 s a twin instead of 0.7 s); round-off then differs from the
-    # node's own threads at 1e-12, which no label sees
+    # one BLAS thread: the helper takes at most one core from the loops. (Not a speed fix: a
+    # twin that took 30-100 s at nice 19 did so with or without it, beside a CPU burner.)
+    # Round-off then differs from the node's own threads; a chaotic twin's lambda_1 moves
+    # within its interval (tests/test_regime_worker.py)
     threadpool_limits(limits=1)
     _MODEL = build_aeroelastic_model(load_fin_config(fin_path), basis=basis)
 
@@ -95,7 +97,8 @@ class RegimeWorker:
     def _submit_twin(self, job) -> Future:
         if self._helper_spec is None:
             return self.pool.submit(job)
-        if self._helper is None:
+        starting = self._helper is None
+        if starting:
             import multiprocessing
 
             self._helper = ProcessPoolExecutor(
@@ -106,11 +109,13 @@ class RegimeWorker:
         except Exception:   # noqa: BLE001 - a broken helper (killed, out of memory): threads
             self._helper_spec = None
             return self.pool.submit(job)
-        for pid in list(getattr(self._helper, "_processes", {}) or {}):
-            try:   # at once, from here: its imports (a second of CPU) already at nice 10
-                os.setpriority(os.PRIO_PROCESS, pid, HELPER_NICE)
-            except OSError:
-                pass
+        if starting:   # the first submit spawned it: renice it from here at once, so that
+            # its imports (a second of CPU, before _helper_init runs) are at HELPER_NICE already
+            for pid in list(getattr(self._helper, "_processes", {}) or {}):
+                try:
+                    os.setpriority(os.PRIO_PROCESS, pid, HELPER_NICE)
+                except OSError:
+                    pass
         return fut
 
     def runner(self, job, done) -> None:

@@ -272,8 +272,7 @@ def test_random_parameter_sets_never_kill_or_fool_the_node(own_node):
 
     # every setting the sets drew back at its default in one atomic call (a leftover 20 deg
     # alpha0 or 5 deg freeplay makes 130 m/s diverge: the plain run must be the default one)
-    defaults = [Parameter(n, value=PARAMETERS[n].default) for n in names
-                if n not in ("fin_config", "record_dir", "test_card", "record")]
+    defaults = [Parameter(n, value=PARAMETERS[n].default) for n in names]
     res = c.params.set_parameters_atomically(defaults)
     c.ros.spin_until(res.done, 30.0)
     assert res.done() and res.result().result.successful, res.result() if res.done() else None
