@@ -97,7 +97,8 @@ class SimNode(NodeIO, Node):
         self.create_subscription(Float64, "pitch_command", self._locked(self._on_command), 10)
         self.create_subscription(Float64, "hinge_moment_disturbance",
                                  self._locked(self._on_disturbance), 10)
-        self._late_replies, self._lockstep_wait_s = 0, 0.0
+        self._late_replies, self._owed_replies, self._lockstep_wait_s = 0, 0, 0.0
+        self._awaiting_since = self._waited_since = None
         self._controllers = (0, -math.inf)   # (publishers of pitch_command, wall time counted)
         self.truth = TruthPublisher(self.plant, lambda msg: self._send(self.out.truth, msg),
                                     self.get_fully_qualified_name(), self._now_ns)
@@ -198,7 +199,7 @@ class SimNode(NodeIO, Node):
             return self._diverged()
         self._publish(got)
         if controlled and plant.published > sent:
-            self._awaiting_since = self._waited_since = time.monotonic()
+            self._lockstep_sent()
         end = plant.end_index
         if end is not None and plant.published >= end:
             self._flush()
@@ -226,7 +227,7 @@ class SimNode(NodeIO, Node):
             self._flush()
         self.plant.start_episode(event)
         self.out.configure(self.plant.queue, float(self.p["noise_std"]))
-        self._awaiting_since = self._waited_since = None
+        self._lockstep_restart()
         self._last_classify = time.monotonic()
 
     def _anchor(self) -> bool:

@@ -167,6 +167,9 @@ class NodeIO:
         if not math.isfinite(msg.data):
             return self._bad_input("pitch_command", msg.data)
         self._clamped("pitch_command", msg.data, self.plant.set_command(msg.data), "rad")
+        if self._owed_replies > 0:   # the reply to an earlier sample: held, the wait goes on
+            self._owed_replies -= 1
+            return
         if self._awaiting_since is not None:
             self._lockstep_wait_s += time.monotonic() - self._awaiting_since
         self._awaiting_since = None
@@ -178,6 +181,24 @@ class NodeIO:
                       "N m")
 
     # -- lockstep (command_wait_s) -------------------------------------------------------------
+    # One reply per published sample, in order (reliable QoS). The reply to the old episode's
+    # last sample, in flight at a restart (~/reset, a parameter change), is held as the command
+    # but does not end the new episode's first wait; else it did, and the law ran a sample late
+    # until a reply came before the next tick. A Float64 reply names no sample, so after a wait
+    # that timed out (late_replies) the pairing can lag a sample until the controller catches
+    # up (docs/plant.md). Capped: a lost in-flight reply costs at most OWED_MAX waits.
+    OWED_MAX = 3
+
+    def _lockstep_sent(self) -> None:
+        """A sample went out in lockstep: its reply is awaited from now."""
+        self._awaiting_since = self._waited_since = time.monotonic()
+
+    def _lockstep_restart(self) -> None:
+        """A new episode: a reply still in flight belongs to the old one."""
+        if self._awaiting_since is not None:
+            self._owed_replies = min(self._owed_replies + 1, self.OWED_MAX)
+        self._awaiting_since = self._waited_since = None
+
     def _lockstep_hold(self, now: float) -> bool:
         """True while a lockstep reply (command_wait_s) is still awaited: skip this tick."""
         wait = float(self.p["command_wait_s"])
@@ -185,7 +206,10 @@ class NodeIO:
             return False
         if now - self._awaiting_since < wait:
             return True
-        self._late_replies += 1   # timed out: go on with the held command
+        # timed out: go on with the held command. Not counted as owed: a reply lost before its
+        # publisher matched (a controller that starts beside the node) is indistinguishable from
+        # a late one, and owing it would make every later sample wait out command_wait_s
+        self._late_replies += 1
         if self._late_replies == 1:
             self.get_logger().warning(f"command_wait_s {wait:g}: no pitch_command reply within "
                                       f"{wait:g} s; went on with the held command (warned once)")
@@ -201,6 +225,8 @@ class NodeIO:
         if now - when > 1.0:   # a graph query, once a second
             count = self.count_publishers(self.resolve_topic_name("pitch_command"))
             self._controllers = (count, now)
+            if count == 0:
+                self._owed_replies = 0
         return count > 0
 
     # -- the clock -----------------------------------------------------------------------------
