@@ -5,8 +5,9 @@
   batches) and its own run stats give sim time / wall time of stepping. Measured for the
   default case (130 m/s, freeplay 0.005 deg: LCO, the freeplay corners cost integrator work),
   for the linear case (135 m/s, freeplay 0), and with a subscriber taking every sample.
-* ``reference_factor``: the Simulator alone (no ROS, no bag) in this process on the same case:
-  the ratio node / reference is the cost of publishing and recording.
+* ``reference_factor``: the Simulator alone (no ROS, no bag) in this process on the same case
+  over the same span of sim time (``FLAT_S``): the ratio node / reference is the cost of
+  publishing, recording and the live monitor (the median of three alternating pairs).
 * ``sustainable_factor``: the highest of 0.8 / 0.6 / 0.4 x the flat-out factor that a run
   holds (achieves 97 % of; ``fell_behind`` says whether the node reported an episode).
 * with subscribers in this process: flat out with all three sample topics taken, and factor 5
@@ -29,8 +30,9 @@
 * ``changes`` (``--changes [SECONDS]``): one fin at factor 1 for SECONDS (60) with a ~/reset
   and 10 parameter changes during it: falling-behind episodes (issue 20: 0).
 
-Run: ``.venv/bin/python bench/bench_node.py [--quick] [--steady] | --four-fins [S] | --changes [S]]`` (DDS on loopback, ROS_DOMAIN_ID from
-the environment, default 65; ``--quick``: start-up and factor 1 only).
+Run: ``.venv/bin/python bench/bench_node.py [--quick] [--steady] | --flat | --four-fins [S] | --changes [S]]`` (DDS on loopback, ROS_DOMAIN_ID from
+the environment, default 65; ``--quick``: start-up and factor 1 only; ``--flat``: the
+flat-out pairs only).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ from pathlib import Path
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "65"))
 SIM_NODE = Path(sys.executable).parent / "sim_node"
 STATS = re.compile(r"run stats: (\{.*\})")
+FLAT_S = 300.0   # sim seconds of each flat-out run, node and Simulator alone alike
 
 
 def _env() -> dict:
@@ -330,6 +333,11 @@ def main() -> int:
         result["load_average_after"] = os.getloadavg()
         print(json.dumps(result, indent=2))
         return 0
+    if "--flat" in sys.argv:
+        result.update(_full(ref))
+        result["calibration_after"] = calibration()
+        print(json.dumps(result, indent=2))
+        return 0
     result["startup"] = st = startup()
     st["warm_per_reference"] = st["warm_s"] / ref
     st["cold_per_reference"] = st["cold_s"] / ref
@@ -356,11 +364,24 @@ def _full(ref: float) -> dict:
              "linear_135_freeplay_0": {"airspeed": 135.0, "freeplay_deg": 0.0}}
     result: dict = {"sample_rate_hz": 2000, "publish_rate_hz": 400, "record": True, "cases": {}}
     for name, case in cases.items():
-        ref = reference_factor(case["airspeed"], case["freeplay_deg"])
-        flat = run_node(dict(case, real_time_factor=100.0, duration_s=10.0))
-        entry = {"reference_factor": ref, "max_factor": flat["achieved_factor"],
-                 "node_over_reference": flat["achieved_factor"] / ref,
+        # the same span of sim time for both (FLAT_S): the Simulator alone runs faster once
+        # the start transient is over (4 s of sim: 39-59x, 20 s: 72-85x, one quiet machine),
+        # so a short reference against a long node run, or the reverse, says little. Three
+        # pairs, run alternately; the median pair's ratio
+        pairs = []
+        for _ in range(3):
+            flat = run_node(dict(case, real_time_factor=100.0, duration_s=FLAT_S))
+            ref = reference_factor(case["airspeed"], case["freeplay_deg"], sim_s=FLAT_S)
+            pairs.append((flat["achieved_factor"] / ref, ref, flat))
+        pairs.sort(key=lambda p: p[0])
+        ratio, ref, flat = pairs[1]
+        entry = {"sim_s": FLAT_S, "reference_factor": ref, "max_factor": flat["achieved_factor"],
+                 "node_over_reference": ratio,
+                 "node_over_reference_all": [round(p[0], 3) for p in pairs],
                  "cpu_fraction_flat_out": flat["cpu_fraction"]}
+        result["cases"][name] = entry
+        if "--flat" in sys.argv:   # the flat-out pairs only
+            continue
         # the highest of 0.8, 0.6, 0.4 x flat out that a run holds without falling behind
         # (the machine is shared: another process can take the cores for a moment)
         tries = []
@@ -377,6 +398,8 @@ def _full(ref: float) -> dict:
         ok = [t["requested"] for t in tries if t["achieved"] >= 0.97 * t["requested"]]
         entry["sustainable_factor"] = max(ok) if ok else None
         result["cases"][name] = entry
+    if "--flat" in sys.argv:
+        return result
     everything = ("root_pitch", "tip_accel/leading_edge", "tip_accel/trailing_edge")
     sub = run_node({"airspeed": 135.0, "freeplay_deg": 0.0, "real_time_factor": 100.0,
                     "duration_s": 5.0}, subscriber=everything)

@@ -364,6 +364,41 @@ def test_open_bag_is_indexed_and_its_yaml_matches_at_every_flush(tmp_path, foxgl
     rec.close()
 
 
+def test_metadata_yaml_from_its_template_is_the_full_dump_at_every_flush(tmp_path):
+    """metadata.yaml is filled into a dumped template at each flush (bag/recorder.py): its text
+    must be exactly yaml.dump's of the bag info, also after a topic is added and after the
+    custom data change (a new layout), with counts and times of many digits."""
+    from flutter_sim.bag.recorder import dump_yaml
+
+    bag = tmp_path / "bag"
+    rec, stamps, _ = _write_bag(bag, n=400, close=False, chunk_bytes=4 << 10)
+    jt = m.joint_state_template()
+
+    def full() -> str:
+        return dump_yaml({"rosbag2_bagfile_information": rec._bag_info()})
+
+    t0 = 1_797_742_919_906_145_036          # a ROS time stamp [ns], 19 digits
+    for k in range(4):
+        if k == 2:
+            rec.add_topic("/inputs", m.JOINT_STATE, m.message_definition(m.JOINT_STATE))
+        if k == 3:
+            rec.custom_data["flutter_sim.card"] = "default"
+        s = t0 + np.arange(k * 500, (k + 1) * 500) * 500_000
+        rec.write_block("/root_pitch", s, jt.encode_block(s, position=np.full(s.size, 1e-3)))
+        rec.flush()
+        text = (bag / "metadata.yaml").read_text()
+        assert text == full()
+        info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+        assert info["starting_time"]["nanoseconds_since_epoch"] == 0   # the first write's stamp
+        assert info["duration"]["nanoseconds"] == int(s[-1])
+        counts = {t["topic_metadata"]["name"]: t["message_count"]
+                  for t in info["topics_with_message_count"]}
+        assert counts["/root_pitch"] == 400 + 500 * (k + 1)
+        assert ("/inputs" in counts) == (k >= 2)
+        assert ("flutter_sim.card" in info["custom_data"]) == (k >= 3)
+    rec.close()
+
+
 def test_type_hashes_as_rosbag2_writes_them_and_no_yaml_anchors(tmp_path):
     """type_description_hash (metadata.yaml) and topic_type_hash (MCAP channels): the RIHS01
     hash of REP-2011, equal to the hash rosidl installed with each type."""

@@ -66,6 +66,9 @@ class _NoAliasDumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
         return True
 
 
+_SENTINEL = 8_765_432_100_000_000_000   # 19 digits: no real count, time or hash digit run
+
+
 def dump_yaml(data) -> str:
     """YAML text of ``data`` as rosbag2 writes it: block style, key order kept, no anchors."""
     return yaml.dump(data, Dumper=_NoAliasDumper, sort_keys=False, default_flow_style=False)
@@ -260,6 +263,7 @@ class BagRecorder:
         self._channel_records: list[bytes] = []
         self._chunk_indexes: list[bytes] = []
         self._metadata_indexes: list[bytes] = []
+        self._yaml_template: tuple | None = None   # (layout key, text with sentinels)
         self._chunk = _ChunkState()
         self._start_ns: int | None = None     # over messages written (buffered included)
         self._end_ns = 0
@@ -577,7 +581,7 @@ class BagRecorder:
         file if it can, silently (the failure was reported already)."""
         if self.failed is not None and not after_failure:
             return
-        text = dump_yaml({"rosbag2_bagfile_information": self._bag_info()})
+        text = self._metadata_text()
         tmp = self.bag_dir / ".metadata.yaml.tmp"
         try:
             tmp.write_text(text)
@@ -606,11 +610,39 @@ class BagRecorder:
                 raise err from exc
             self._fail(exc, f"writing {self.bag_dir / 'metadata.yaml'}")
 
-    def _bag_info(self) -> dict:
-        """rosbag2's bag info of what is in the file (flushed messages)."""
+    def _metadata_text(self) -> str:
+        """metadata.yaml's text, the same as ``dump_yaml`` of the bag info. Its layout (topics,
+        QoS, custom data) changes rarely, its numbers at every flush: the layout is dumped once
+        with a sentinel in each number's place, and a flush puts the numbers in (a full dump
+        took 8 ms, a tenth of the loop's time when the node runs flat out)."""
+        numbers = self._numbers()
+        key = (tuple((t.name, t.type_name, t.qos, t.type_hash) for t in self._topics.values()),
+               tuple(self.custom_data.items()), self.ros_distro, self.mcap_name)
+        if self._yaml_template is None or self._yaml_template[0] != key:
+            sentinels = [_SENTINEL + k for k in range(len(numbers))]
+            text = dump_yaml({"rosbag2_bagfile_information": self._bag_info(sentinels)})
+            # each sentinel where its number goes and nowhere else, or no template
+            counts = [2, 2, 2] + [1] * (len(numbers) - 3)   # total, start, duration: twice
+            ok = all(text.count(str(v)) == c for v, c in zip(sentinels, counts))
+            self._yaml_template = (key, text if ok else None)
+        text = self._yaml_template[1]
+        if text is None:
+            return dump_yaml({"rosbag2_bagfile_information": self._bag_info(numbers)})
+        for k, v in enumerate(numbers):
+            text = text.replace(str(_SENTINEL + k), str(int(v)))
+        return text
+
+    def _numbers(self) -> list[int]:
+        """[total, start, duration, count per topic] of what is in the file."""
         total = sum(t.flushed for t in self._topics.values())
         start = self._flushed_start_ns or 0
         duration = max(self._flushed_end_ns - start, 0) if total else 0
+        return [total, start, duration] + [t.flushed for t in self._topics.values()]
+
+    def _bag_info(self, numbers: list[int] | None = None) -> dict:
+        """rosbag2's bag info of what is in the file (flushed messages); ``numbers``: those of
+        :meth:`_numbers` to put in (the yaml template's sentinels)."""
+        total, start, duration, *counts = self._numbers() if numbers is None else numbers
         info = {
             "version": 9,
             "storage_identifier": "mcap",
@@ -622,8 +654,8 @@ class BagRecorder:
                                     "serialization_format": "cdr",
                                     "offered_qos_profiles": t.qos,
                                     "type_description_hash": t.type_hash},
-                 "message_count": t.flushed}
-                for t in self._topics.values()],
+                 "message_count": n}
+                for t, n in zip(self._topics.values(), counts)],
             "compression_format": "",
             "compression_mode": "",
             "relative_file_paths": [self.mcap_name],

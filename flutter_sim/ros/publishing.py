@@ -26,6 +26,8 @@ pre-serialised bytes, and the same bytes are recorded. Low-rate topics (regime, 
 
 from __future__ import annotations
 
+from contextlib import ExitStack
+
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -194,9 +196,17 @@ class Streams:
         pubs = list(enc)
         data = [enc[p].tobytes() for p in pubs]
         sizes = [enc[p].shape[1] for p in pubs]
-        for i in range(k):  # sample by sample, so subscribers see time order across topics
-            for pub, d, size in zip(pubs, data, sizes):
-                pub.publish(d[i * size:(i + 1) * size])
+        with ExitStack() as held:
+            # rclpy's Publisher.publish enters the handle (its guard against destruction) and
+            # checks the type per message: done once per call here, the C publisher's
+            # publish_raw per message (half the cost per message; 12 % of the loop flat out)
+            handles = [p.handle for p in pubs]
+            for h in handles:
+                held.enter_context(h)
+            sends = [h.publish_raw for h in handles]
+            for i in range(k):  # sample by sample, so subscribers see time order across topics
+                for send, d, size in zip(sends, data, sizes):
+                    send(d[i * size:(i + 1) * size])
         if self.recorder is not None:
             self.recorder.write_interleaved([p.topic_name for p in pubs], stamp_ns,
                                             [enc[p] for p in pubs])

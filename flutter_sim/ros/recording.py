@@ -5,7 +5,13 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-__all__ = ["recording_failed_status", "report_failure", "open_bag"]
+__all__ = ["recording_failed_status", "report_failure", "open_bag", "CHUNK_BYTES"]
+
+#: the node's MCAP chunk size. A chunk is flushed when it is full or 1 s (wall) old: at
+#: factor 1 the age decides (~0.2 MB a second); flat out (~15 MB/s) the size does, and each
+#: flush also writes metadata.yaml, so 4 MB (the recorder's default is 1 MB) flushes a
+#: quarter as often there
+CHUNK_BYTES = 4 << 20
 
 
 def recording_failed_status(node_name: str, exc: OSError) -> DiagnosticStatus:
@@ -51,7 +57,7 @@ def open_bag(node, plant, out, params: dict, time_mode: str):
     while bag_dir.exists():
         k += 1
         bag_dir = root / f"{base}_{stamp}_{k}"
-    rec = BagRecorder(bag_dir, custom_data={"flutter_sim.parameters": json.dumps(params, sort_keys=True),
+    rec = BagRecorder(bag_dir, chunk_bytes=CHUNK_BYTES, custom_data={"flutter_sim.parameters": json.dumps(params, sort_keys=True),
                                             "flutter_sim.fin_digest": plant.model.digest,
                                             "flutter_sim.time_source": time_mode})
     out.add_bag_topics(rec)
