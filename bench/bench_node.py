@@ -258,6 +258,8 @@ def four_fins(seconds: float) -> dict:
                           "cpu_fraction": stats.get("cpu_fraction"),
                           "root_pitch_received": len(got), "root_pitch_sent": expected,
                           "subscriber_fraction": len(got) / expected if expected else None}
+            if os.environ.get("BENCH_LOG_DIR"):   # the fins' logs, to see what an episode met
+                Path(os.environ["BENCH_LOG_DIR"], f"{ns}.log").write_text(out[ns])
     result["seconds"] = seconds
     return result
 

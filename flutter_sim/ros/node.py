@@ -48,6 +48,7 @@ _TICK_HZ_MIN, _TICK_HZ_MAX = 200.0, 1000.0   # one output sample per tick, withi
 
 _CLASSIFY_PERIOD_S = 0.1  # wall time between regime updates
 DISCOVERY_GRACE_S = 1.5   # wait up to this long for subscribers before the clock starts
+TRUTH_WAIT_S = 5.0        # ... and for the first ground truth (TruthPublisher.prepare) past it
 
 
 class SimNode(NodeIO, Node):
@@ -149,9 +150,11 @@ class SimNode(NodeIO, Node):
         if now - self._last_graph_check >= 1.0:
             self._last_graph_check = now
             self._check_graph(now)
-        if not self.started:
+        if not self.started:   # the discovery wait: the episode's first work, before its clock
+            self.plant.warm()
+            computed = self.truth.prepare() or now - self.gate.end > TRUTH_WAIT_S
             if not self.gate.ready(now, [p.get_subscription_count() > 0
-                                         for p in self.out.sample_publishers]):
+                                         for p in self.out.sample_publishers]) or not computed:
                 return
             self.started = True
             self.stats_wall0, self.stats_cpu0 = now, time.process_time()

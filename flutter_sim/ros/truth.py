@@ -29,6 +29,17 @@ class TruthPublisher:
         self.sent = -math.inf
         self.poll()
 
+    def prepare(self) -> bool:
+        """Compute the truth of the current condition without sending it; True once it is
+        computed. Before the clock starts: a thread that computes it (the flutter sweep,
+        ~60 ms of CPU) shares the GIL with the loop, and four fins on two cores that
+        started together each fell behind once in their first second while it ran (ticks of
+        25-60 ms wall on 3-6 ms of CPU; none without it). The discovery wait is idle time."""
+        if self.job is None and self.plant.truth_key() != self.key:
+            key = self.plant.truth_key()
+            self.job = self.worker.submit(lambda: (self.plant.ground_truth(key), key))
+        return self.job is None or self.job.done()
+
     def poll(self) -> None:
         now = time.monotonic()
         if self.job is not None:
