@@ -466,9 +466,13 @@ class BagRecorder:
         if ch.size >= self.chunk_bytes or time.monotonic() - self._last_flush >= self.flush_period_s:
             self.flush()
 
+    def flush_due(self) -> bool:
+        """The last flush is ``flush_period_s`` (wall) ago."""
+        return not self._closed and time.monotonic() - self._last_flush >= self.flush_period_s
+
     def flush_if_due(self) -> None:
         """Flush when the last flush is ``flush_period_s`` (wall) ago: call it periodically."""
-        if not self._closed and time.monotonic() - self._last_flush >= self.flush_period_s:
+        if self.flush_due():
             self.flush()
 
     def flush(self) -> None:

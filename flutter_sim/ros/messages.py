@@ -15,6 +15,7 @@ This module does not import rclpy (the tests compare against rclpy.serialization
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import struct
@@ -88,6 +89,17 @@ class _Writer:
         return sec, nsec
 
 
+@functools.lru_cache(maxsize=64)
+def _record_dtype(fields: tuple, itemsize: int) -> np.dtype:
+    """The structured dtype of a template's variable fields (cached: at factor 1 the node
+    encodes one sample a tick, and building it each time was a fifth of the encoding)."""
+    names = [n for n, _ in fields]
+    formats = ["<i4" if n == "stamp_sec" else "<u4" if n == "stamp_nanosec" else "<f8"
+               for n in names]
+    return np.dtype({"names": names, "formats": formats, "offsets": [o for _, o in fields],
+                     "itemsize": itemsize})
+
+
 @dataclass(frozen=True)
 class CdrTemplate:
     """A fixed-layout CDR message: template bytes and the byte offset of each variable field.
@@ -107,11 +119,7 @@ class CdrTemplate:
         return len(self.template)
 
     def _dtype(self) -> np.dtype:
-        names = list(self.fields)
-        formats = ["<i4" if n == "stamp_sec" else "<u4" if n == "stamp_nanosec" else "<f8"
-                   for n in names]
-        return np.dtype({"names": names, "formats": formats,
-                         "offsets": [self.fields[n] for n in names], "itemsize": self.size})
+        return _record_dtype(tuple(self.fields.items()), self.size)
 
     def encode_block(self, stamp_ns: np.ndarray, **values: np.ndarray) -> np.ndarray:
         """Encode n messages at once.

@@ -183,8 +183,9 @@ class SimNode(NodeIO, Node):
             self._send_diagnostics(plant.monitor.last)
         self.truth.poll()
         self.regime_worker.poll(plant)
-        if self.recorder is not None:
-            self.recorder.flush_if_due()
+        if self.recorder is not None and self.recorder.flush_due():
+            self.out.drain()
+            self.recorder.flush()
 
     def _advance(self, now: float) -> None:
         plant = self.plant

@@ -361,5 +361,6 @@ class NodeIO:
         if getattr(self, "out", None) is not None:
             self.out.wait_for_acks(2.0)
         if getattr(self, "recorder", None) is not None and not self.recorder.closed:
+            self.out.drain()
             self.recorder.close()
             self.get_logger().info(f"bag closed: {self.recorder.bag_dir}")

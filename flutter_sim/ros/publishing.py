@@ -26,8 +26,6 @@ pre-serialised bytes, and the same bytes are recorded. Low-rate topics (regime, 
 
 from __future__ import annotations
 
-from contextlib import ExitStack
-
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -42,6 +40,10 @@ from flutter_sim.ros import messages as m
 __all__ = ["Streams", "SENSOR_DEPTH", "BLOCK_DEPTH", "BLOCK_S", "sensor_qos", "block_qos",
            "latched_qos", "events_qos", "PASSBAND_FRACTION", "INPUT_COLUMNS"]
 
+#: output samples gathered before one recorder call (Streams.drain): at factor 1 a tick has
+#: one, and the recorder's per-call work (some 20 numpy operations a topic) was 13 % of the
+#: loop; 32 samples is 80 ms at 400 Hz, inside the 1 s a SIGKILL may lose anyway
+RECORD_BATCH = 32
 #: writer history of the decimated sample topics (0.5 s at 400 Hz)
 SENSOR_DEPTH = 200
 #: writer history of sample_block (10 s of BLOCK_S chunks)
@@ -99,6 +101,8 @@ class Streams:
         self.inputs = node.create_publisher(JointState, "inputs", sensor_qos())
         self.truth = node.create_publisher(DiagnosticArray, "ground_truth", latched_qos())
         self.recorder = None
+        self._pending: list = []   # output samples not yet handed to the recorder (drain)
+        self._pending_n = 0
         #: the node clock's time of the last publish_due: the stamp of the last sample due;
         #: log time of sample_block and of the low-rate messages, so the bag stays in
         #: log-time order (readers of a crash-cut MCAP need it)
@@ -159,6 +163,8 @@ class Streams:
             clock = "rosgraph_msgs/msg/Clock"
             recorder.add_topic("/clock", clock, m.message_definition(clock))
         self.recorder = recorder
+        # the sample topics in the order _publish_outputs encodes them
+        self._output_topics = [p.topic_name for p in (self.pitch, *self.imu.values(), self.inputs)]
 
     def topic_names(self) -> dict:
         """Resolved names, for the bag's ``flutter_sim.node`` metadata."""
@@ -196,21 +202,38 @@ class Streams:
         pubs = list(enc)
         data = [enc[p].tobytes() for p in pubs]
         sizes = [enc[p].shape[1] for p in pubs]
-        with ExitStack() as held:
-            # rclpy's Publisher.publish enters the handle (its guard against destruction) and
-            # checks the type per message: done once per call here, the C publisher's
-            # publish_raw per message (half the cost per message; 12 % of the loop flat out)
-            handles = [p.handle for p in pubs]
-            for h in handles:
-                held.enter_context(h)
+        # rclpy's Publisher.publish enters the handle (its guard against destruction) and
+        # checks the type per message: done once per call here, the C publisher's publish_raw
+        # per message (half the cost per message; 12 % of the loop flat out)
+        handles = [p.handle for p in pubs]
+        for h in handles:
+            h.__enter__()
+        try:
             sends = [h.publish_raw for h in handles]
             for i in range(k):  # sample by sample, so subscribers see time order across topics
                 for send, d, size in zip(sends, data, sizes):
                     send(d[i * size:(i + 1) * size])
+        finally:
+            for h in reversed(handles):
+                h.__exit__(None, None, None)
         if self.recorder is not None:
-            self.recorder.write_interleaved([p.topic_name for p in pubs], stamp_ns,
-                                            [enc[p] for p in pubs])
+            self._pending.append((stamp_ns, [enc[p] for p in pubs]))
+            self._pending_n += k
+            if self._pending_n >= RECORD_BATCH:
+                self.drain()
         self.last_stamp_ns = int(stamp_ns[-1])
+
+    def drain(self) -> None:
+        """Hand the output samples gathered since the last call to the recorder, in one call.
+        Called before any other message is recorded (the file stays in log-time order), at
+        RECORD_BATCH samples, and before the recorder flushes or closes."""
+        if not self._pending or self.recorder is None:
+            self._pending, self._pending_n = [], 0
+            return
+        parts, self._pending, self._pending_n = self._pending, [], 0
+        stamps = np.concatenate([st for st, _ in parts])
+        rows = [np.concatenate([r[j] for _, r in parts]) for j in range(len(parts[0][1]))]
+        self.recorder.write_interleaved(self._output_topics, stamps, rows)
 
     def _publish_raw(self, rows: np.ndarray, first: int, st: np.ndarray) -> None:
         """One sample_block message (rows from index ``first``, stamps ``st``), logged at the
@@ -221,6 +244,7 @@ class Streams:
         data = m.encode_float64_multiarray(table, self.block_labels)
         self.block.publish(data)
         if self.recorder is not None:
+            self.drain()
             self.recorder.write(self.block.topic_name, max(int(st[-1]), self.now_ns), data)
 
     def publish_clock(self, stamp_ns: int) -> None:
@@ -229,6 +253,7 @@ class Streams:
         clk = m.encode_clock(stamp_ns)
         self.clock.publish(clk)
         if self.recorder is not None:
+            self.drain()
             self.recorder.write("/clock", stamp_ns, clk)
 
     def send(self, pub, msg, stamp_ns: int) -> None:
@@ -236,10 +261,12 @@ class Streams:
         data = serialize_message(msg)
         pub.publish(data)
         if self.recorder is not None:
+            self.drain()
             self.recorder.write(pub.topic_name, stamp_ns, data)
 
     def record_parameter_event(self, stamp_ns: int, node_name: str, changed: dict) -> None:
         if self.recorder is not None:
+            self.drain()
             self.recorder.write("/parameter_events", stamp_ns,
                                 m.encode_parameter_event(stamp_ns, node_name, changed))
 
