@@ -89,3 +89,40 @@ def test_forced_hook():
     assert not free.forced
     free.set_command(0.001)
     assert free.forced
+
+
+def test_an_output_and_its_sample_block_row_keep_one_stamp_across_a_re_stamp():
+    """A slip re-stamp (the plant fell behind, the samples not yet sent take a later stamp
+    base) between two takes: an output whose filter needed samples integrated after the
+    first take, though its index was due then, must carry the stamp its sample_block row got
+    (docs/plant.md; before, they differed by the slip: 0.2-1.8 ms in the node)."""
+    from flutter_sim.plant.outputs import INPUT_COLUMNS, OutputQueue
+    from flutter_sim.plant.pacing import StampBase
+
+    fs, m, nc = 2000, 5, 3
+    q = OutputQueue(nc, fs, m)
+    rng = np.random.default_rng(1)
+    rows = lambda n: rng.normal(size=(n, nc + len(INPUT_COLUMNS)))   # noqa: E731
+    a = StampBase(fs, 10**9, 0)
+    # a stall: 200 samples due, only 200 integrated, so the outputs within the filter's
+    # half length of the end are not computable yet
+    q.push(rows(200))
+    out_idx = list(q.out_index)
+    taken, first = q.take(200, a)
+    out_idx = out_idx[:len(first.output_stamps_ns)]
+    assert taken <= 200
+    b = StampBase(fs, 10**9 + 7_300_000, taken)   # a forward slip of 7.3 ms at the next sample
+    q.push(rows(400))
+    out_idx += list(q.out_index)
+    _, second = q.take(600, b, flush=True)
+    out_st = []
+    raw = {}
+    for got in (first, second):
+        out_st += list(got.output_stamps_ns)
+        for rws, i0, st in got.blocks:
+            raw.update(zip(range(i0, i0 + len(rws)), st))
+    assert len(out_st) == len(out_idx) >= 100
+    mismatched = [(int(i), int(s), int(raw[i])) for i, s in zip(out_idx, out_st) if raw[i] != s]
+    assert mismatched == []
+    # the slip is there: stamps after it are on the new base
+    assert raw[599] == b.stamp(599) and raw[0] == a.stamp(0)

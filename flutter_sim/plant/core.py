@@ -629,7 +629,8 @@ class Plant:
         if due > 0 and not (end is not None and due >= end):
             m = self.queue.decimation
             due = ((due - 1) // m) * m + 1      # the clock steps by output samples
-        got = self.take(due, cap=self._cap())
+        # at the run's end every sample goes (the outputs past it are never computable)
+        got = self.take(due, flush=end is not None and due >= end, cap=self._cap())
         self._release_card_events()
         return got
 

@@ -6,9 +6,10 @@
 * the **full-rate** stream (``sample_block``): every integrated sample, in chunks of
   ``block_len`` samples.
 
-Each sample keeps one stamp on every stream: a stamp is fixed when the sample becomes due
+Each sample keeps one stamp on every stream: a stamp is fixed when the sample is taken
 (:class:`flutter_sim.plant.pacing.StampBase` at that moment), so a re-stamp after a slip
-applies only to samples not yet taken.
+applies only to samples not yet taken; a sample is taken with its output (a sample whose
+output the filter cannot compute yet waits for it).
 """
 
 from __future__ import annotations
@@ -111,6 +112,13 @@ class OutputQueue:
         bounded pace) and the full chunks below the samples due (all of them when ``flush``).
         stamps: the episode's StampBase. Returns the index below which every sample is now
         taken (<= due) and what was taken."""
+        if not flush:
+            # the samples whose output the filter cannot compute yet (it needs samples not yet
+            # integrated: a stall) stay untaken with it, so that an output and its
+            # sample_block row are stamped at the same take, from one stamp base; before,
+            # after a slip re-stamp between the two, the output took the new base and the row
+            # kept the old one (0.2-1.8 ms apart)
+            due = min(due, self.decimator.next_out)
         n = int(np.searchsorted(self.out_index, due, side="left"))
         if max_outputs is not None and not flush and n > max_outputs:
             n = max_outputs

@@ -40,12 +40,12 @@ def _inputs(bag):
     want = np.array([s for s, _ in topic], dtype=np.int64)
     gust = np.array([g for _, g in topic])
     at = np.minimum(np.searchsorted(stamps, want), stamps.size - 1)
-    on_grid = stamps[at] == want
-    # known, open (docs/plant.md): after a slip re-stamp an output computed later takes the
-    # new stamp base, off its row's stamp by the slip; such messages are rare, and every other
-    # inputs message is its sample_block row's exact inputs
-    assert np.count_nonzero(~on_grid) <= max(2, 0.01 * want.size), np.count_nonzero(~on_grid)
-    np.testing.assert_array_equal(col["inputs.gust_m_s"][at[on_grid]], gust[on_grid])
+    # every inputs message carries its sample_block row's stamp, also after a slip re-stamp
+    # (an output waits with its row to be taken: plant/outputs.py; before, an output computed
+    # after a re-stamp took the new stamp base, 0.5 ms off its row in a fresh-clone run), and
+    # that row's exact inputs
+    np.testing.assert_array_equal(stamps[at], want)
+    np.testing.assert_array_equal(col["inputs.gust_m_s"][at], gust)
     return col["sim_time_s"], col["inputs.gust_m_s"]
 
 
