@@ -2,7 +2,7 @@
 recorded as bags with the reference monitor's estimates, graded by the scorer; and the
 monitor beside a live sim_node at factor 1 (its lag).
 
-    python bench/bench_monitor.py [--out docs/figures/monitor] [--live-s 30] [--no-live]
+    python bench/bench_monitor.py [--out docs/figures/monitor] [--live-s 30] [--no-live | --live-only]
 
 Prints, and writes to OUT (default docs/figures/monitor):
 * default_card.png / default_card.json / default_card.txt: ``flutter-sim score`` of the
@@ -12,7 +12,7 @@ Prints, and writes to OUT (default docs/figures/monitor):
 * freeplay_lco.json / .txt: the onset card's latency and false alarms;
 * the monitor's offline speed (card seconds per wall second) with the machine calibration
   (bench/_calibration.py), as ratios;
-* live: sim_node (factor 1, 124 m/s, turbulence) and flutter_monitor as processes on DDS
+* live: sim_node (factor 1, 124 m/s, turbulence, recording) and flutter_monitor as processes on DDS
   domain $ROS_DOMAIN_ID (loopback): the lag of each estimate (receive wall time - ROS time of
   its last sample), and sim_node's falling_behind events.
 """
@@ -95,9 +95,12 @@ def live(seconds: float) -> dict:
                              QoSProfile(depth=20, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     mon = subprocess.Popen([str(bindir / "flutter_monitor")], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    import tempfile
+
+    tmp = tempfile.TemporaryDirectory()   # recording on, as in the rehearsal's launch file
     sim = subprocess.Popen([str(bindir / "sim_node"), "--ros-args", "-p", "airspeed:=124.0",
-                            "-p", "turbulence_model:=von_karman", "-p", "record:=false",
-                            "-p", f"duration_s:={seconds}"], env=env,
+                            "-p", "turbulence_model:=von_karman", "-p",
+                            f"record_dir:={tmp.name}", "-p", f"duration_s:={seconds}"], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     end = time.monotonic() + seconds + 30
     while time.monotonic() < end and sim.poll() is None:
@@ -109,6 +112,7 @@ def live(seconds: float) -> dict:
     ex.shutdown()
     node.destroy_node()
     ctx.try_shutdown()
+    tmp.cleanup()
     lag = np.array(lags)
     behind = [e for e in events if e.get("event") == "falling_behind"]
     return {"estimates": int(lag.size), "lag_median_s": float(np.median(lag)) if lag.size else None,
@@ -121,6 +125,7 @@ def main() -> int:
     ap.add_argument("--out", default=str(REPO / "docs" / "figures" / "monitor"))
     ap.add_argument("--live-s", type=float, default=30.0)
     ap.add_argument("--no-live", action="store_true")
+    ap.add_argument("--live-only", action="store_true", help="skip the two cards")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -134,7 +139,7 @@ def main() -> int:
           f"(python {cal['python_s']:.3f} s, numpy {cal['numpy_s']:.3f} s)")
     model = build_aeroelastic_model(load_fin_config(None), "fm")
     result = {"calibration": cal}
-    for name in ("default", "freeplay_lco"):
+    for name in () if args.live_only else ("default", "freeplay_lco"):
         s = card_run(name, out, model)
         speed = s["sim_time_s"] / s["wall_time_s"]
         result[name] = {"card_s_per_wall_s": speed,
@@ -149,6 +154,9 @@ def main() -> int:
               f"lag median {lv['lag_median_s']} s, max {lv['lag_max_s']} s; sim_node "
               f"falling_behind events: {lv['falling_behind_events']}")
     result["calibration_after"] = calibration()
+    if args.live_only:
+        print(json.dumps(result, indent=1))
+        return 0
     (out / "bench.json").write_text(json.dumps(result, indent=1))
     return 0
 
