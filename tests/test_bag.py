@@ -579,3 +579,45 @@ def test_analyze_prints_sim_time_as_start_and_end(tmp_path):
     start, end = (float(v) for v in lines[2].split()[:2])
     assert start == pytest.approx(0.0, abs=1e-6) and end == pytest.approx(2.9995, abs=1e-3)
     assert "stamps (ROS time [s]): first sample 1797720667.000000" in out.stdout
+
+
+def test_node_streams_record_batches_across_a_backward_stamp_jump(tmp_path):
+    """The node's Streams hand the output samples to the recorder in batches (drain): a stamp
+    base that jumps back between two takes (use_sim_time switched on at runtime) must not
+    put decreasing log times into one recorder call (it refuses them, and the loop died so
+    with the reverted fixed-stamp queue); both runs' samples are in the bag, in the order
+    they were sent, and the bag closes whole."""
+    import rclpy
+    from rclpy.context import Context
+    from rosbags.highlevel import AnyReader
+
+    from flutter_sim.plant.outputs import INPUT_COLUMNS, OutputQueue, sensor_channels
+    from flutter_sim.ros.publishing import RECORD_BATCH, Streams
+
+    import os
+
+    ctx = Context()   # a domain of its own (the suite's base + 36, as tests/ros/suite_domain)
+    rclpy.init(context=ctx,
+               domain_id=int(os.environ.get("FLUTTER_SIM_TEST_DOMAIN_BASE", "60")) + 36)
+    node = rclpy.create_node("streams_test", context=ctx)
+    try:
+        sensors = ["leading_edge"]
+        out = Streams(node, sensors, publish_clock=False)
+        width = len(sensor_channels(sensors)) + len(INPUT_COLUMNS)
+        out.configure(OutputQueue(len(sensor_channels(sensors)), 2000, 5), 0.0)
+        rec = BagRecorder(tmp_path / "bag")
+        out.add_bag_topics(rec)
+        out.recorder = rec
+        later = 50 * 10**9 + np.arange(10) * 2_500_000       # on the system clock's base
+        earlier = 2 * 10**9 + np.arange(10) * 2_500_000      # then an external /clock's
+        out._publish_outputs(np.zeros((10, width)), later)
+        assert 0 < out._pending_n < RECORD_BATCH             # held for a batch
+        out._publish_outputs(np.ones((10, width)), earlier)   # no ValueError
+        out.drain()
+        rec.close()
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+    with AnyReader([tmp_path / "bag"]) as reader:
+        got = [t for c, t, _ in reader.messages() if c.topic == "/root_pitch"]
+    assert sorted(got) == sorted([*later.tolist(), *earlier.tolist()])

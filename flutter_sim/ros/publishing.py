@@ -217,6 +217,10 @@ class Streams:
             for h in reversed(handles):
                 h.__exit__(None, None, None)
         if self.recorder is not None:
+            if self._pending and stamp_ns[0] < self._pending[-1][0][-1]:
+                # the stamp base jumped back (use_sim_time switched on at runtime): one
+                # recorder call takes non-decreasing log times only
+                self.drain()
             self._pending.append((stamp_ns, [enc[p] for p in pubs]))
             self._pending_n += k
             if self._pending_n >= RECORD_BATCH:
