@@ -124,5 +124,8 @@ def test_an_output_and_its_sample_block_row_keep_one_stamp_across_a_re_stamp():
     assert len(out_st) == len(out_idx) >= 100
     mismatched = [(int(i), int(s), int(raw[i])) for i, s in zip(out_idx, out_st) if raw[i] != s]
     assert mismatched == []
+    # the last sample of a take is an output's (publish_clock steps /clock by output samples;
+    # a take that stopped one sample short of a waiting output broke that in a fresh clone)
+    assert first.now_ns == first.output_stamps_ns[-1]
     # the slip is there: stamps after it are on the new base
     assert raw[599] == b.stamp(599) and raw[0] == a.stamp(0)

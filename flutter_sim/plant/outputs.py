@@ -118,7 +118,9 @@ class OutputQueue:
             # sample_block row are stamped at the same take, from one stamp base; before,
             # after a slip re-stamp between the two, the output took the new base and the row
             # kept the old one (0.2-1.8 ms apart)
-            due = min(due, self.decimator.next_out)
+            # (the last sample taken is an output's: the clock steps by output samples)
+            if due > self.decimator.next_out:
+                due = max(self.decimator.next_out - self.decimation + 1, 0)
         n = int(np.searchsorted(self.out_index, due, side="left"))
         if max_outputs is not None and not flush and n > max_outputs:
             n = max_outputs
