@@ -467,13 +467,9 @@ class BagRecorder:
             self.flush()
 
     def flush_due(self) -> bool:
-        """The last flush is ``flush_period_s`` (wall) ago."""
+        """The last flush is ``flush_period_s`` (wall) ago: flush() now (a writer that holds
+        messages back, as the node's Streams do, hands them over first)."""
         return not self._closed and time.monotonic() - self._last_flush >= self.flush_period_s
-
-    def flush_if_due(self) -> None:
-        """Flush when the last flush is ``flush_period_s`` (wall) ago: call it periodically."""
-        if self.flush_due():
-            self.flush()
 
     def flush(self) -> None:
         """Write the open chunk (if any), its message indexes and the tail indexing them; then

@@ -115,10 +115,9 @@ class OutputQueue:
         if not flush:
             # the samples whose output the filter cannot compute yet (it needs samples not yet
             # integrated: a stall) stay untaken with it, so that an output and its
-            # sample_block row are stamped at the same take, from one stamp base; before,
-            # after a slip re-stamp between the two, the output took the new base and the row
-            # kept the old one (0.2-1.8 ms apart)
-            # (the last sample taken is an output's: the clock steps by output samples)
+            # sample_block row are stamped at the same take, from one stamp base (before,
+            # after a slip re-stamp between the two, they were 0.2-1.8 ms apart); the take
+            # ends at the last computed output's sample: the clock steps by output samples
             if due > self.decimator.next_out:
                 due = max(self.decimator.next_out - self.decimation + 1, 0)
         n = int(np.searchsorted(self.out_index, due, side="left"))

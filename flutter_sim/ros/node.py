@@ -23,7 +23,6 @@ The sim clock starts once the sample topics' readers have matched (plant.pacing.
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
@@ -98,9 +97,7 @@ class SimNode(NodeIO, Node):
         self.create_subscription(Float64, "pitch_command", self._locked(self._on_command), 10)
         self.create_subscription(Float64, "hinge_moment_disturbance",
                                  self._locked(self._on_disturbance), 10)
-        self._late_replies, self._owed_replies, self._lockstep_wait_s = 0, 0, 0.0
-        self._awaiting_since = self._waited_since = None
-        self._controllers = (0, -math.inf)   # (publishers of pitch_command, wall time counted)
+        self._init_lockstep()
         self.truth = TruthPublisher(self.plant, lambda msg: self._send(self.out.truth, msg),
                                     self.get_fully_qualified_name(), self._now_ns)
         self._worker = self.truth.worker   # (shut down by close(), as is regime_worker)
@@ -183,9 +180,7 @@ class SimNode(NodeIO, Node):
             self._send_diagnostics(plant.monitor.last)
         self.truth.poll()
         self.regime_worker.poll(plant)
-        if self.recorder is not None and self.recorder.flush_due():
-            self.out.drain()
-            self.recorder.flush()
+        self.out.flush_if_due()
 
     def _advance(self, now: float) -> None:
         plant = self.plant

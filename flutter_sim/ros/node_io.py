@@ -189,6 +189,11 @@ class NodeIO:
     # up (docs/plant.md). Capped: a lost in-flight reply costs at most OWED_MAX waits.
     OWED_MAX = 3
 
+    def _init_lockstep(self) -> None:
+        self._late_replies, self._owed_replies, self._lockstep_wait_s = 0, 0, 0.0
+        self._awaiting_since = self._waited_since = None
+        self._controllers = (0, -math.inf)   # (publishers of pitch_command, wall time counted)
+
     def _lockstep_sent(self) -> None:
         """A sample went out in lockstep: its reply is awaited from now."""
         self._awaiting_since = self._waited_since = time.monotonic()

@@ -102,7 +102,6 @@ class Streams:
         self.truth = node.create_publisher(DiagnosticArray, "ground_truth", latched_qos())
         self.recorder = None
         self._pending: list = []   # output samples not yet handed to the recorder (drain)
-        self._pending_n = 0
         #: the node clock's time of the last publish_due: the stamp of the last sample due;
         #: log time of sample_block and of the low-rate messages, so the bag stays in
         #: log-time order (readers of a crash-cut MCAP need it)
@@ -222,19 +221,28 @@ class Streams:
                 # recorder call takes non-decreasing log times only
                 self.drain()
             self._pending.append((stamp_ns, [enc[p] for p in pubs]))
-            self._pending_n += k
             if self._pending_n >= RECORD_BATCH:
                 self.drain()
         self.last_stamp_ns = int(stamp_ns[-1])
+
+    @property
+    def _pending_n(self) -> int:
+        """Output samples gathered, not yet handed to the recorder."""
+        return sum(st.size for st, _ in self._pending)
+
+    def flush_if_due(self) -> None:
+        """The recorder's periodic flush (flush_period_s of wall), with the gathered samples."""
+        if self.recorder is not None and self.recorder.flush_due():
+            self.drain()
+            self.recorder.flush()
 
     def drain(self) -> None:
         """Hand the output samples gathered since the last call to the recorder, in one call.
         Called before any other message is recorded (the file stays in log-time order), at
         RECORD_BATCH samples, and before the recorder flushes or closes."""
-        if not self._pending or self.recorder is None:
-            self._pending, self._pending_n = [], 0
+        parts, self._pending = self._pending, []
+        if not parts or self.recorder is None:
             return
-        parts, self._pending, self._pending_n = self._pending, [], 0
         stamps = np.concatenate([st for st, _ in parts])
         rows = [np.concatenate([r[j] for _, r in parts]) for j in range(len(parts[0][1]))]
         self.recorder.write_interleaved(self._output_topics, stamps, rows)

@@ -36,9 +36,11 @@ class TruthPublisher:
         started together each fell behind once in their first second while it ran (ticks of
         25-60 ms wall on 3-6 ms of CPU; none without it). The discovery wait is idle time."""
         if self.job is None and self.plant.truth_key() != self.key:
-            key = self.plant.truth_key()
-            self.job = self.worker.submit(lambda: (self.plant.ground_truth(key), key))
+            self._submit(self.plant.truth_key())
         return self.job is None or self.job.done()
+
+    def _submit(self, key: tuple) -> None:
+        self.job = self.worker.submit(lambda: (self.plant.ground_truth(key), key))
 
     def poll(self) -> None:
         now = time.monotonic()
@@ -50,7 +52,7 @@ class TruthPublisher:
         key = self.plant.truth_key()
         if key != self.key:
             if now - self.sent >= MIN_PERIOD_S:
-                self.job = self.worker.submit(lambda: (self.plant.ground_truth(key), key))
+                self._submit(key)
             return
         if now - self.sent < PERIOD_S:
             return
