@@ -1,6 +1,7 @@
 """The node's ``ground_truth`` topic: the linear ground truth at the plant's current condition
 (:meth:`flutter_sim.plant.Plant.ground_truth`), computed off the real-time loop in a worker
-thread on each change of condition (at most every MIN_PERIOD_S) and repeated every PERIOD_S."""
+thread on each change of condition (at most every MIN_PERIOD_S), sent when computed and
+repeated every PERIOD_S."""
 
 from __future__ import annotations
 
@@ -48,13 +49,19 @@ class TruthPublisher:
             if not self.job.done():
                 return
             self.truth, self.key = self.job.result()
-            self.job, self.sent = None, -math.inf
+            # every truth computed goes out, also one whose condition a ramp has left since
+            # (it names its own airspeed); before, the next change's job replaced it unsent,
+            # and a ramp's intermediate truths went out only when a poll fell between steps
+            self.job = None
+            self._send(now)
         key = self.plant.truth_key()
         if key != self.key:
             if now - self.sent >= MIN_PERIOD_S:
                 self._submit(key)
             return
-        if now - self.sent < PERIOD_S:
-            return
+        if now - self.sent >= PERIOD_S:
+            self._send(now)
+
+    def _send(self, now: float) -> None:
         self.sent = now
         self.send(status.truth_array(self.name, self.truth, self.now_ns()))
