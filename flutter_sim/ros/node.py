@@ -118,6 +118,8 @@ class SimNode(NodeIO, Node):
         # the loop thread takes the GIL back from a ground-truth computation within 1 ms
         sys.setswitchinterval(0.001)
         self._thread = threading.Thread(target=self._loop, name="sim_node pacing", daemon=True)
+        # ends the executor's wait when the run finishes (process.run waits long between wakes)
+        self.wake = self.create_guard_condition(lambda: None)
 
     # -- the real-time loop --------------------------------------------------------------------
     def start(self) -> None:
@@ -126,19 +128,22 @@ class SimNode(NodeIO, Node):
     def _loop(self) -> None:
         """Tick at the output rate on the steady clock (sleeps, no executor per tick)."""
         deadline = time.monotonic()
-        while not self._stop.is_set() and not self.finished:
-            with self.lock:
-                try:
-                    self._tick()
-                except Exception as exc:   # a bug must not leave the node streaming nothing
-                    self.get_logger().error(f"plant step failed: {exc!r}")
-                    self.exit_code, self.finished = 1, True
-                    raise
-            deadline += self._tick_period
-            now = time.monotonic()
-            if deadline < now - self._tick_period:
-                deadline = now      # late: no burst of catch-up ticks (pacing counts the debt)
-            time.sleep(max(deadline - now, 0.0))
+        try:
+            while not self._stop.is_set() and not self.finished:
+                with self.lock:
+                    try:
+                        self._tick()
+                    except Exception as exc:   # a bug must not leave the node streaming nothing
+                        self.get_logger().error(f"plant step failed: {exc!r}")
+                        self.exit_code, self.finished = 1, True
+                        raise
+                deadline += self._tick_period
+                now = time.monotonic()
+                if deadline < now - self._tick_period:
+                    deadline = now   # late: no burst of catch-up ticks (pacing counts the debt)
+                time.sleep(max(deadline - now, 0.0))
+        finally:
+            self.wake.trigger()   # the executor's wait ends at once (process.run: finished)
 
     def _tick(self) -> None:
         if self.finished:

@@ -5,11 +5,15 @@ services and subscriptions while the node's own thread paces the plant, and the 
 
 from __future__ import annotations
 
+import gc
 import json
 import signal
 import sys
 
-__all__ = ["run"]
+__all__ = ["run", "SPIN_TIMEOUT_S"]
+
+#: the executor's wait between callbacks [s]: the latency of a stop by SIGINT / SIGTERM
+SPIN_TIMEOUT_S = 0.25
 
 
 def run(node_class, argv: list[str] | None = None) -> int:
@@ -48,9 +52,16 @@ def run(node_class, argv: list[str] | None = None) -> int:
         node = node_class()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        # the start-up's objects (model, modules, rclpy) out of the cyclic collector's reach:
+        # a full collection of them took up to 40 ms inside the loop thread, twice in 30 s
+        gc.collect()
+        gc.freeze()
         node.start()
+        # a long wait: each wake of rclpy's executor costs ~0.7 ms of Python (20 wakes a
+        # second were 0.014 of a core); the loop thread's guard condition (node.wake) ends the
+        # wait when the run finishes, a signal is seen within the timeout
         while rclpy.ok() and not node.finished and stop["signal"] is None:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
         code = node.exit_code
         node.get_logger().info("run stats: " + json.dumps(node.run_stats()))
     except (ValueError, OSError, InvalidParameterValueException, InvalidParameterTypeException,
