@@ -3,6 +3,7 @@ driven by a scripted wall clock and an integrator of scripted speed, the pacer r
 episode of falling behind once, with the achieved factor the script implies, then its end;
 and the samples due follow the requested factor exactly while the node keeps up."""
 
+import numpy as np
 import pytest
 
 from flutter_sim.ros.pacing import BEHIND_START_S, DROP_DEBT_S, Pacer, StampBase
@@ -72,3 +73,17 @@ def test_stamps_of_an_episode():
     assert s.stamp(0) == 1_797_000_000_000_000_000
     assert s.stamp(3) - s.stamp(2) == 500_000
     assert s.index_at(s.stamp(7)) == 7 and s.index_at(s.stamp(7) - 1) == 6
+
+
+def test_a_scalar_stamp_is_the_array_stamp():
+    """stamp() of an int takes a Python path (speed); it must give the int64 path's bits, at a
+    rate whose period is not a whole number of ns (3 kHz: 333333.33 ns), before the base
+    (a negative offset: floor division both ways) and for numpy integer scalars."""
+    for fs, base, base_index in ((FS, 1_797_000_000_000_000_000, 0), (3000, 17, 250),
+                                 (7, -5, 3)):
+        s = StampBase(fs, base, base_index)
+        idx = np.array([0, 1, 2, base_index - 1, base_index, 12_345, 10**9], dtype=np.int64)
+        arr = s.stamp(idx)
+        assert [s.stamp(int(i)) for i in idx] == arr.tolist()
+        assert [s.stamp(i) for i in idx] == arr.tolist()   # np.int64 scalars
+        assert all(type(s.stamp(i)) is int for i in idx)

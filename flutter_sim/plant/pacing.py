@@ -98,6 +98,10 @@ class StampBase:
 
     def stamp(self, index):
         """Stamp [ns] of a sample index (int) or of an array of them (int64 array)."""
+        if isinstance(index, (int, np.integer)):   # the same integer arithmetic, in Python:
+            # a tick stamps a few scalars, and numpy's per-call cost was 4 % of the loop
+            return self.base_ns + ((int(index) - self.base_index) * 1_000_000_000
+                                   + self.fs // 2) // self.fs
         i = np.asarray(index, dtype=np.int64) - self.base_index
         out = self.base_ns + (i * 1_000_000_000 + self.fs // 2) // self.fs
         return int(out) if np.ndim(index) == 0 else out

@@ -100,6 +100,14 @@ def _record_dtype(fields: tuple, itemsize: int) -> np.dtype:
                      "itemsize": itemsize})
 
 
+@functools.lru_cache(maxsize=64)
+def _template_array(template: bytes) -> np.ndarray:
+    """A template's bytes as a read-only uint8 row (cached, as _record_dtype)."""
+    row = np.frombuffer(template, dtype=np.uint8)
+    row.flags.writeable = False
+    return row
+
+
 @dataclass(frozen=True)
 class CdrTemplate:
     """A fixed-layout CDR message: template bytes and the byte offset of each variable field.
@@ -118,8 +126,13 @@ class CdrTemplate:
     def size(self) -> int:
         return len(self.template)
 
+    @functools.cached_property
     def _dtype(self) -> np.dtype:
         return _record_dtype(tuple(self.fields.items()), self.size)
+
+    @functools.cached_property
+    def _template_row(self) -> np.ndarray:
+        return _template_array(self.template)
 
     def encode_block(self, stamp_ns: np.ndarray, **values: np.ndarray) -> np.ndarray:
         """Encode n messages at once.
@@ -130,19 +143,19 @@ class CdrTemplate:
         """
         stamp_ns = np.asarray(stamp_ns, dtype=np.int64)
         n = stamp_ns.shape[0]
-        unknown = set(values) - set(self.fields)
-        if unknown:
+        if not values.keys() <= self.fields.keys():
+            unknown = set(values) - set(self.fields)
             raise ValueError(f"{self.type_name}: no field {sorted(unknown)[0]!r}")
+        # (at factor 1 the node encodes one sample per topic a tick: the per-call work, not
+        # the per-message work, is what costs; the template row and the dtype are cached)
         raw = np.empty((n, self.size), dtype=np.uint8)
-        raw[:] = np.frombuffer(self.template, dtype=np.uint8)
-        rec = raw.view(self._dtype()).reshape(n)
-        sec, nsec = split_stamp(stamp_ns)
-        rec["stamp_sec"] = sec
-        rec["stamp_nanosec"] = nsec
+        raw[:] = self._template_row
+        rec = raw.view(self._dtype).reshape(n)
+        rec["stamp_sec"] = stamp_ns // 1_000_000_000     # split_stamp, inline
+        rec["stamp_nanosec"] = stamp_ns % 1_000_000_000
         for name, v in values.items():
-            v = np.asarray(v, dtype=np.float64)
-            if v.shape != (n,):
-                raise ValueError(f"{self.type_name}.{name}: shape {v.shape} != ({n},)")
+            if np.shape(v) != (n,):
+                raise ValueError(f"{self.type_name}.{name}: shape {np.shape(v)} != ({n},)")
             rec[name] = v
         return raw
 
