@@ -5,6 +5,7 @@ See the package docstring (flutter_sim.dynamics.exact) for the method."""
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -260,6 +261,25 @@ def _first_bad(out, k0, k1, p, bound):
     return int(np.argmin(ok))
 
 
+_SPARE = threading.local()   # per thread: the segment buffers of the last run without record
+
+
+def _buffers(n, cap, record):
+    """Buffers for one run: a fresh set when crossings are recorded (they are read after the
+    run), else the calling thread's spare set of this width, reused (each run starts it at
+    segment 0). Allocating ~0.1 MB a call was 2-3 % of a real-time node's loop (page faults
+    of a fresh mapping); per thread, since twins may integrate in other threads."""
+    if record:
+        return _Buffers(n, cap, record)
+    spare = getattr(_SPARE, "bufs", None)
+    if spare is None:
+        spare = _SPARE.bufs = {}
+    buf = spare.get(n)
+    if buf is None or buf.seg_t.shape[0] < cap:
+        buf = spare[n] = _Buffers(n, cap, False)
+    return buf
+
+
 class _Buffers:
     """Growable segment and crossing buffers handed to _modal_events."""
 
@@ -340,7 +360,7 @@ def run_modal(integ, x0, n_steps, bound, r, record, jumps=None):
     pk = md.packed
     t_end = n_steps * h
     g = np.ascontiguousarray(g, dtype=np.complex128)
-    buf = _Buffers(n, 4 * chunk + 64, record)
+    buf = _buffers(n, 4 * chunk + 64, record)
     buf.seg_t[0], buf.seg_r[0], buf.seg_g[0] = 0.0, r, g
     nseg, nraw = 1, 0
     t_s = 0.0
