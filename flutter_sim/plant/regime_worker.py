@@ -18,7 +18,9 @@ makes it the same model; one BLAS thread, so a chaotic twin's lambda_1 differs i
 within its interval): a thread of the node would share the GIL and, four fins on two
 cores, take the CPU the loops need (measured: every fin fell behind once when its twin ran;
 a low-priority *thread* cannot help, it would hold the GIL while descheduled). The helper
-starts at the first twin (short runs never start it) and dies with its parent.
+is spawned from the worker thread when use_process is called (before the node's clock starts:
+the spawn took 15-21 ms of the stepping thread when the first twin started it, and four fins
+fell behind together at that moment) and dies with its parent.
 
 No rclpy import.
 """
@@ -88,35 +90,45 @@ class RegimeWorker:
         self.references = 0          # twins taken by a monitor (a figure for tests and bench)
         self._helper_spec: tuple[str, str] | None = None
         self._helper: ProcessPoolExecutor | None = None
+        self._helper_started: Future | None = None
 
     def use_process(self, fin_path: str, basis: str) -> None:
         """Run the twins in a nice-10 helper process that builds its model from fin_path with
-        basis (the plant's own: Plant.fin_path, Plant.basis)."""
+        basis (the plant's own: Plant.fin_path, Plant.basis). The helper is spawned now, from
+        the worker thread (the caller's thread never waits for the spawn)."""
         self._helper_spec = (str(fin_path), str(basis))
+        self._helper_started = self.pool.submit(self._start_helper)
+
+    def _start_helper(self) -> None:
+        """(worker thread) Spawn the helper: a first submit starts its process; renice it at
+        once, so that its imports (a second of CPU, before _helper_init runs) are at
+        HELPER_NICE already."""
+        import multiprocessing
+
+        helper = ProcessPoolExecutor(
+            1, mp_context=multiprocessing.get_context("spawn"), initializer=_helper_init,
+            initargs=self._helper_spec)
+        helper.submit(os.getpid)   # spawns the process; its result is not needed
+        for pid in list(getattr(helper, "_processes", {}) or {}):
+            try:
+                os.setpriority(os.PRIO_PROCESS, pid, HELPER_NICE)
+            except OSError:
+                pass
+        self._helper = helper
 
     def _submit_twin(self, job) -> Future:
-        if self._helper_spec is None:
+        if self._helper_spec is not None and self._helper is None:
+            try:   # spawned at use_process, long before a first twin (TWIN_AFTER_S)
+                self._helper_started.result(timeout=10.0)
+            except Exception:   # noqa: BLE001 - no helper (spawn failed): threads
+                self._helper_spec = None
+        if self._helper_spec is None or self._helper is None:
             return self.pool.submit(job)
-        starting = self._helper is None
-        if starting:
-            import multiprocessing
-
-            self._helper = ProcessPoolExecutor(
-                1, mp_context=multiprocessing.get_context("spawn"), initializer=_helper_init,
-                initargs=self._helper_spec)
         try:
-            fut = self._helper.submit(_helper_twin, tuple(job.args[1:]), dict(job.keywords))
+            return self._helper.submit(_helper_twin, tuple(job.args[1:]), dict(job.keywords))
         except Exception:   # noqa: BLE001 - a broken helper (killed, out of memory): threads
             self._helper_spec = None
             return self.pool.submit(job)
-        if starting:   # the first submit spawned it: renice it from here at once, so that
-            # its imports (a second of CPU, before _helper_init runs) are at HELPER_NICE already
-            for pid in list(getattr(self._helper, "_processes", {}) or {}):
-                try:
-                    os.setpriority(os.PRIO_PROCESS, pid, HELPER_NICE)
-                except OSError:
-                    pass
-        return fut
 
     def runner(self, job, done) -> None:
         """RegimeMonitor settle_runner: job() on the worker, then done(result or the error)."""
@@ -151,5 +163,11 @@ class RegimeWorker:
 
     def close(self) -> None:
         self.pool.shutdown(wait=False, cancel_futures=True)
+        started = self._helper_started
+        if started is not None and not started.cancelled():
+            try:   # a spawn under way finishes first, so that its helper is shut down too
+                started.result(timeout=5.0)
+            except Exception:   # noqa: BLE001 - no helper then
+                pass
         if self._helper is not None:
             self._helper.shutdown(wait=False, cancel_futures=True)
