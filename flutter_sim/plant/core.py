@@ -87,6 +87,9 @@ class Plant:
         self.events: list[tuple[str, dict]] = []
         self.logs: list[tuple[str, str]] = []
         self._build_model(model, warm)
+        from threadpoolctl import ThreadpoolController
+
+        self._blas = ThreadpoolController()   # (see _integrate)
         self.channels = sensor_channels(self.sensor_names)
         self.rng = np.random.default_rng(self.p["noise_seed"])
         self.run_sim_s = 0.0            # sim time taken in this run (every episode) [s]
@@ -458,13 +461,19 @@ class Plant:
 
     def _integrate(self, n: int) -> int:
         profile = self.extra["command_profile"]
-        if profile is None:
-            block = self.sim.advance(n)
-        else:   # the profile's held values at this call's sample times
-            t = (self.pacer.integrated + np.arange(n)) / self.fs
-            times, cmd, dist = profile
-            block = self.sim.advance(n, command=held(times, cmd, t),
-                                     disturbance=None if dist is None else held(times, dist, t))
+        # one BLAS thread for the Simulator's calls: in blocks of 1000 samples (flat out) its
+        # products are large enough for OpenBLAS to start its second thread, which then
+        # spins, a whole core for no speed (flat out 1.86 cores of the node's process for
+        # 49-51x, 1.03 with one thread for 52x; the Simulator alone likewise). The node and
+        # an offline run step the same plant, so both get the same round-off
+        with self._blas.limit(limits=1, user_api="blas"):
+            if profile is None:
+                block = self.sim.advance(n)
+            else:   # the profile's held values at this call's sample times
+                t = (self.pacer.integrated + np.arange(n)) / self.fs
+                times, cmd, dist = profile
+                block = self.sim.advance(n, command=held(times, cmd, t),
+                                         disturbance=None if dist is None else held(times, dist, t))
         k = len(block.time_s)
         finite = np.isfinite(block.pitch_rad) & np.isfinite(block.pitch_rate_rad_s)
         if not finite.all():
