@@ -645,16 +645,14 @@ class Plant:
 
     def _cap(self) -> int | None:
         """At most twice the outputs due over the wall time since the last take (one tick
-        normally; at factor <= 1 at most one tick or two output periods, the longer): a backlog after a stall leaves at up to twice
+        normally, at most two at factor <= 1): a backlog after a stall leaves at up to twice
         the rate, not in a burst that overflows subscribers' queues. None with an external
         clock (it sets the pace)."""
         now = time.monotonic()
-        # a late tick catches up to 2 output periods' worth, at most 4 outputs a take (bursts
-        # beyond that overflow the depth-5 queue of a best-effort sensor-QoS reader), however
-        # many outputs a tick takes; above factor 1 bursts are inherent (many outputs per
-        # tick), there the whole elapsed time counts
-        limit = (1.0 if self.pacer.factor > 1.0
-                 else max(self.tick_period, 2.0 / max(self.publish_rate_hz, 1)))
+        # a late tick catches up to 2 periods' worth (bursts beyond that overflow the depth-5
+        # queue of a best-effort sensor-QoS reader); above factor 1 bursts are inherent (many
+        # outputs per tick), there the whole elapsed time counts
+        limit = 1.0 if self.pacer.factor > 1.0 else 2.0 * self.tick_period
         span = max(self.tick_period, min(now - self._last_take, limit))
         self._last_take = now
         if self.external:

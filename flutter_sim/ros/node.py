@@ -43,12 +43,7 @@ from flutter_sim.ros.publishing import Streams
 
 __all__ = ["SimNode", "main", "DuplicateNodeError"]
 
-_TICK_HZ_MIN, _TICK_HZ_MAX = 200.0, 1000.0   # the loop's tick rate stays within these [Hz]
-#: output samples per tick of the decimated stream (lockstep: one sample per tick). Two at the
-#: default 400 Hz: the per-tick work (take, encode, stamps, pacing) was half the loop's CPU at
-#: factor 1, and 200 ticks a second took 0.04 core less than 400 (0.21-0.23 against 0.25-0.27,
-#: side by side); an output goes out 0-2.5 ms after its stamp instead of 0
-_OUTPUTS_PER_TICK = 2
+_TICK_HZ_MIN, _TICK_HZ_MAX = 200.0, 1000.0   # one output sample per tick, within these [Hz]
 
 _CLASSIFY_PERIOD_S = 0.1  # wall time between regime updates
 DISCOVERY_GRACE_S = 1.5   # wait up to this long for subscribers before the clock starts
@@ -117,9 +112,7 @@ class SimNode(NodeIO, Node):
         self.gate = StartGate(time.monotonic(), DISCOVERY_GRACE_S)
         self._rewarm_pending = False
         self.stats_wall0, self.stats_cpu0 = time.monotonic(), time.process_time()
-        per_tick = 1 if self.plant.lockstep else _OUTPUTS_PER_TICK
-        tick_hz = min(max(float(self.plant.publish_rate_hz) / per_tick, _TICK_HZ_MIN),
-                      _TICK_HZ_MAX)
+        tick_hz = min(max(float(self.plant.publish_rate_hz), _TICK_HZ_MIN), _TICK_HZ_MAX)
         self.plant.tick_period = self._tick_period = 1.0 / tick_hz
         self._stop = threading.Event()
         # the loop thread takes the GIL back from a ground-truth computation within 1 ms
