@@ -129,3 +129,30 @@ def test_an_output_and_its_sample_block_row_keep_one_stamp_across_a_re_stamp():
     assert first.now_ns == first.output_stamps_ns[-1]
     # the slip is there: stamps after it are on the new base
     assert raw[599] == b.stamp(599) and raw[0] == a.stamp(0)
+
+
+def test_the_simulator_steps_on_one_blas_thread(plant_model):
+    """Flat out the plant integrates 1000 samples a call; with OpenBLAS's default threads its
+    products started a second thread that then spun (the node's process at 1.86 cores for the
+    speed of one). Every Simulator call of the plant runs with one BLAS thread, and the
+    process's own setting is back after it."""
+    from threadpoolctl import ThreadpoolController
+
+    ctl = ThreadpoolController()
+    blas = [lib for lib in ctl.info() if lib["user_api"] == "blas"]
+    if not blas:
+        pytest.fail("no BLAS library loaded: numpy always loads one")
+    before = [lib["num_threads"] for lib in blas]
+    plant = Plant(dict(FORCED, real_time_factor=100.0), model=plant_model, warm=False)
+    seen = []
+    advance = plant.sim.advance
+
+    def spy(*args, **kwargs):
+        seen.append([lib["num_threads"] for lib in ThreadpoolController().info()
+                     if lib["user_api"] == "blas"])
+        return advance(*args, **kwargs)
+
+    plant.sim.advance = spy
+    plant.integrate(2000)
+    assert seen and all(all(n == 1 for n in s) for s in seen), seen
+    assert [lib["num_threads"] for lib in ctl.info() if lib["user_api"] == "blas"] == before
