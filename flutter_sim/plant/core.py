@@ -36,6 +36,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from flutter_sim.plant.outputs import INPUT_COLUMNS, Due, OutputQueue, sensor_channels
 from flutter_sim.plant.pacing import MAX_BATCH_SAMPLES, Pacer, StampBase
@@ -87,8 +88,6 @@ class Plant:
         self.events: list[tuple[str, dict]] = []
         self.logs: list[tuple[str, str]] = []
         self._build_model(model, warm)
-        from threadpoolctl import ThreadpoolController
-
         self._blas = ThreadpoolController()   # (see _integrate)
         self.channels = sensor_channels(self.sensor_names)
         self.rng = np.random.default_rng(self.p["noise_seed"])

@@ -89,25 +89,6 @@ class _Writer:
         return sec, nsec
 
 
-@functools.lru_cache(maxsize=64)
-def _record_dtype(fields: tuple, itemsize: int) -> np.dtype:
-    """The structured dtype of a template's variable fields (cached: at factor 1 the node
-    encodes one sample a tick, and building it each time was a fifth of the encoding)."""
-    names = [n for n, _ in fields]
-    formats = ["<i4" if n == "stamp_sec" else "<u4" if n == "stamp_nanosec" else "<f8"
-               for n in names]
-    return np.dtype({"names": names, "formats": formats, "offsets": [o for _, o in fields],
-                     "itemsize": itemsize})
-
-
-@functools.lru_cache(maxsize=64)
-def _template_array(template: bytes) -> np.ndarray:
-    """A template's bytes as a read-only uint8 row (cached, as _record_dtype)."""
-    row = np.frombuffer(template, dtype=np.uint8)
-    row.flags.writeable = False
-    return row
-
-
 @dataclass(frozen=True)
 class CdrTemplate:
     """A fixed-layout CDR message: template bytes and the byte offset of each variable field.
@@ -126,13 +107,24 @@ class CdrTemplate:
     def size(self) -> int:
         return len(self.template)
 
+    # cached per template: at factor 1 the node encodes one sample per topic a tick, so the
+    # per-call work (building the dtype was a fifth of the encoding), not the per-message
+    # work, is what costs
     @functools.cached_property
     def _dtype(self) -> np.dtype:
-        return _record_dtype(tuple(self.fields.items()), self.size)
+        """The structured dtype of the variable fields over one message's bytes."""
+        names = list(self.fields)
+        formats = ["<i4" if n == "stamp_sec" else "<u4" if n == "stamp_nanosec" else "<f8"
+                   for n in names]
+        return np.dtype({"names": names, "formats": formats,
+                         "offsets": list(self.fields.values()), "itemsize": self.size})
 
     @functools.cached_property
     def _template_row(self) -> np.ndarray:
-        return _template_array(self.template)
+        """The template's bytes as a read-only uint8 row."""
+        row = np.frombuffer(self.template, dtype=np.uint8)
+        row.flags.writeable = False
+        return row
 
     def encode_block(self, stamp_ns: np.ndarray, **values: np.ndarray) -> np.ndarray:
         """Encode n messages at once.
@@ -146,13 +138,10 @@ class CdrTemplate:
         if not values.keys() <= self.fields.keys():
             unknown = set(values) - set(self.fields)
             raise ValueError(f"{self.type_name}: no field {sorted(unknown)[0]!r}")
-        # (at factor 1 the node encodes one sample per topic a tick: the per-call work, not
-        # the per-message work, is what costs; the template row and the dtype are cached)
         raw = np.empty((n, self.size), dtype=np.uint8)
         raw[:] = self._template_row
         rec = raw.view(self._dtype).reshape(n)
-        rec["stamp_sec"] = stamp_ns // 1_000_000_000     # split_stamp, inline
-        rec["stamp_nanosec"] = stamp_ns % 1_000_000_000
+        rec["stamp_sec"], rec["stamp_nanosec"] = split_stamp(stamp_ns)
         for name, v in values.items():
             if np.shape(v) != (n,):
                 raise ValueError(f"{self.type_name}.{name}: shape {np.shape(v)} != ({n},)")
