@@ -154,8 +154,15 @@ def test_commands_disturbance_ramp_and_excitation_are_applied_and_recorded(run):
     command, delta = block["inputs.command_rad"], block["inputs.actuator_rad"]
     moment, speed = block["inputs.disturbance_nm"], block["inputs.airspeed_m_s"]
     on = np.nonzero(command != 0.0)[0][0]
-    assert command[on] == COMMAND_RAD and moment[on] in (0.0, DISTURBANCE_NM)
-    assert np.all(moment[on + 5:] == DISTURBANCE_NM)
+    assert command[on] == COMMAND_RAD
+    # the disturbance is held exactly from its first sample on, zero before it. The two inputs
+    # come on two topics, in two executor callbacks, so the loop may integrate a chunk (80
+    # samples at factor 2) between them: a 5-sample window between them failed once in a
+    # fresh clone with a CPU burner. Both within the 0.1 s of wall (400 samples at factor 2)
+    # before the test sends them again
+    d_on = np.nonzero(moment != 0.0)[0][0]
+    assert np.all(moment[:d_on] == 0.0) and np.all(moment[d_on:] == DISTURBANCE_NM)
+    assert abs(int(d_on) - int(on)) <= int(0.1 * 2.0 * 2000)
     # the order-2 100 Hz actuator has settled on the held command 0.05 s later
     later = on + int(0.05 * 2000)
     assert delta[later] == pytest.approx(COMMAND_RAD, rel=0.01)
